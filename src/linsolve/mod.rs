@@ -5,6 +5,15 @@
 
 use crate::math::Real;
 
+mod bicgstab;
+mod csr;
+mod precond;
+pub mod vecops;
+
+pub use bicgstab::{BiCgStab, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
+pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
+pub use precond::{Ilu0, Jacobi, Preconditioner};
+
 /// A square sparse matrix in compressed sparse row form (`sprs`).
 pub type CsrMatrix = sprs::CsMat<Real>;
 
@@ -22,7 +31,9 @@ pub struct SolveInfo {
 #[non_exhaustive]
 pub enum SolveError {
     /// The iteration limit was reached before the tolerance.
-    #[error("linear solver did not converge: residual {residual:.3e} after {iterations} iterations")]
+    #[error(
+        "linear solver did not converge: residual {residual:.3e} after {iterations} iterations"
+    )]
     NotConverged {
         /// Iterations taken.
         iterations: usize,
@@ -43,13 +54,18 @@ pub enum SolveError {
     /// The preconditioner could not be built (a zero pivot).
     #[error("preconditioner setup failed: {0}")]
     Preconditioner(String),
+    /// An input holds a non-finite value (NaN or infinity in `b`, `x` or the matrix), or a
+    /// solver parameter is invalid.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
 }
 
 /// A solver for `A x = b`.
 pub trait LinearSolver: Send {
     /// Solves `A x = b`. On entry `x` holds the initial guess (warm start); on success it holds the
     /// solution. On error the content of `x` is unspecified.
-    fn solve(&mut self, a: &CsrMatrix, b: &[Real], x: &mut [Real]) -> Result<SolveInfo, SolveError>;
+    fn solve(&mut self, a: &CsrMatrix, b: &[Real], x: &mut [Real])
+        -> Result<SolveInfo, SolveError>;
 
     /// Short human-readable name, e.g. `"bicgstab+ilu0"`.
     fn name(&self) -> String;

@@ -1,0 +1,349 @@
+//! Right-preconditioned BiCGStab (van der Vorst 1992), parallel with rayon.
+
+use super::csr::{with_csr, CsrRef};
+use super::precond::{Ilu0, Jacobi, Preconditioner};
+use super::vecops::{axpy, copy, dot, first_non_finite, for_chunks, norm2};
+use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
+
+/// Default relative residual tolerance of [`BiCgStab`].
+pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+
+/// Default iteration limit of [`BiCgStab`].
+pub const DEFAULT_MAX_ITERATIONS: usize = 1000;
+
+/// Native BiCGStab solver, right-preconditioned, warm-started from `x` on entry.
+///
+/// With right preconditioning, `A M^-1 y = b`, `x = M^-1 y`, the recursively updated residual is
+/// the residual of the original system, so the tolerance applies to `|b - A x| / |b|` directly.
+/// When the recursive residual meets the tolerance the true residual is recomputed; the solve is
+/// reported converged only when the *true* relative residual satisfies the tolerance, otherwise
+/// the iteration restarts from the true residual (with a fresh shadow vector). A near-breakdown
+/// (vanishing `rho`, `(r0, v)` or `omega`) also triggers one restart; a breakdown right after a
+/// restart, or any non-finite value, is reported as [`SolveError::Breakdown`].
+///
+/// One iteration is one BiCGStab step: two matrix-vector products and two preconditioner
+/// applications. Matrix-vector products, dot products and vector updates run in parallel for
+/// large systems (see [`spmv`](super::spmv)); dot products use a fixed blocked reduction, so the
+/// result is bit-for-bit reproducible, independent of rayon's scheduling and of the thread count.
+/// The ILU(0) triangular solves are sequential.
+///
+/// Scratch vectors and preconditioner storage are kept between solves and reused when the size
+/// allows, so repeated solves of similar systems allocate (almost) nothing.
+#[derive(Clone, Debug)]
+pub struct BiCgStab {
+    /// Relative residual tolerance: converged when `|b - A x| <= tolerance * |b|`. Default
+    /// [`DEFAULT_TOLERANCE`] (`1e-8`). Must be finite and non-negative.
+    pub tolerance: f64,
+    /// Iteration limit. Default [`DEFAULT_MAX_ITERATIONS`] (`1000`).
+    pub max_iterations: usize,
+    /// Preconditioner, applied from the right. Default [`Preconditioner::Ilu0`].
+    pub preconditioner: Preconditioner,
+    jacobi: Jacobi,
+    ilu: Ilu0,
+    work: Workspace,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Workspace {
+    r: Vec<f64>,
+    r_hat: Vec<f64>,
+    p: Vec<f64>,
+    v: Vec<f64>,
+    p_hat: Vec<f64>,
+    s_hat: Vec<f64>,
+    t: Vec<f64>,
+}
+
+impl Workspace {
+    fn resize(&mut self, n: usize) {
+        for v in [
+            &mut self.r,
+            &mut self.r_hat,
+            &mut self.p,
+            &mut self.v,
+            &mut self.p_hat,
+            &mut self.s_hat,
+            &mut self.t,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+impl Default for BiCgStab {
+    /// Tolerance `1e-8`, 1000 iterations, ILU(0).
+    fn default() -> Self {
+        BiCgStab::new(Preconditioner::default())
+    }
+}
+
+impl BiCgStab {
+    /// A solver with the given preconditioner and the default tolerance and iteration limit.
+    pub fn new(preconditioner: Preconditioner) -> Self {
+        BiCgStab {
+            tolerance: DEFAULT_TOLERANCE,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            preconditioner,
+            jacobi: Jacobi::default(),
+            ilu: Ilu0::default(),
+            work: Workspace::default(),
+        }
+    }
+
+    /// Sets the tolerance (builder style).
+    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
+        self.tolerance = tolerance;
+        self
+    }
+
+    /// Sets the iteration limit (builder style).
+    pub fn with_max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    fn check_inputs(&self, a: &CsrMatrix, b: &[f64], x: &[f64]) -> Result<(), SolveError> {
+        let n = a.rows();
+        if a.cols() != n {
+            return Err(SolveError::Dimension(format!(
+                "matrix is {}x{}, not square",
+                a.rows(),
+                a.cols()
+            )));
+        }
+        if b.len() != n || x.len() != n {
+            return Err(SolveError::Dimension(format!(
+                "matrix is {n}x{n}, b has {} entries, x has {}",
+                b.len(),
+                x.len()
+            )));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "tolerance must be finite and non-negative, got {}",
+                self.tolerance
+            )));
+        }
+        if let Some((i, v)) = first_non_finite(b) {
+            return Err(SolveError::InvalidInput(format!("b[{i}] is {v}")));
+        }
+        if let Some((i, v)) = first_non_finite(x) {
+            return Err(SolveError::InvalidInput(format!(
+                "initial guess x[{i}] is {v}"
+            )));
+        }
+        if let Some((p, v)) = first_non_finite(a.data()) {
+            return Err(SolveError::InvalidInput(format!(
+                "matrix has a non-finite entry ({v}) at storage position {p}"
+            )));
+        }
+        Ok(())
+    }
+
+    fn solve_csr(
+        &mut self,
+        a: &CsrRef<'_>,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<SolveInfo, SolveError> {
+        let n = a.nrows;
+        let b_norm = norm2(b);
+        if b_norm == 0.0 {
+            x.fill(0.0);
+            return Ok(SolveInfo {
+                iterations: 0,
+                residual: 0.0,
+            });
+        }
+        match self.preconditioner {
+            Preconditioner::None => {}
+            Preconditioner::Jacobi => self.jacobi.update_csr(a)?,
+            Preconditioner::Ilu0 => self.ilu.factor_csr(a)?,
+        }
+        self.work.resize(n);
+        let tol_abs = self.tolerance * b_norm;
+
+        let mut w = std::mem::take(&mut self.work);
+        let result = self.iterate(a, b, x, &mut w, b_norm, tol_abs);
+        self.work = w;
+        result
+    }
+
+    fn precondition(&self, r: &[f64], z: &mut [f64]) {
+        match self.preconditioner {
+            Preconditioner::None => copy(r, z),
+            Preconditioner::Jacobi => self.jacobi.apply_unchecked(r, z),
+            Preconditioner::Ilu0 => self.ilu.apply_unchecked(r, z),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn iterate(
+        &self,
+        a: &CsrRef<'_>,
+        b: &[f64],
+        x: &mut [f64],
+        w: &mut Workspace,
+        b_norm: f64,
+        tol_abs: f64,
+    ) -> Result<SolveInfo, SolveError> {
+        let mut it = 0usize;
+        a.residual(x, b, &mut w.r);
+        let mut r_norm = norm2(&w.r);
+        let breakdown = |it: usize, reason: &'static str| SolveError::Breakdown {
+            iterations: it,
+            reason,
+        };
+        if !r_norm.is_finite() {
+            return Err(breakdown(0, "non-finite initial residual"));
+        }
+        if r_norm <= tol_abs {
+            return Ok(SolveInfo {
+                iterations: 0,
+                residual: r_norm / b_norm,
+            });
+        }
+        let eps = f64::EPSILON;
+        loop {
+            // (Re)start: w.r holds the true residual b - A x, with norm r_norm.
+            copy(&w.r, &mut w.r_hat);
+            let r_hat_norm = r_norm;
+            let (mut rho_prev, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+            let mut fresh = true;
+            loop {
+                if it >= self.max_iterations {
+                    a.residual(x, b, &mut w.r);
+                    return Err(SolveError::NotConverged {
+                        iterations: it,
+                        residual: norm2(&w.r) / b_norm,
+                    });
+                }
+                let rho = dot(&w.r_hat, &w.r);
+                if !rho.is_finite() {
+                    return Err(breakdown(it, "non-finite rho"));
+                }
+                if rho.abs() <= eps * eps * r_hat_norm * r_norm {
+                    if fresh {
+                        return Err(breakdown(it, "rho = (r0, r) vanished"));
+                    }
+                    break;
+                }
+                if fresh {
+                    copy(&w.r, &mut w.p);
+                } else {
+                    let beta = (rho / rho_prev) * (alpha / omega);
+                    let (r, v) = (&w.r, &w.v);
+                    for_chunks(&mut w.p, |o, pc| {
+                        let m = pc.len();
+                        for ((pi, ri), vi) in pc.iter_mut().zip(&r[o..o + m]).zip(&v[o..o + m]) {
+                            *pi = ri + beta * (*pi - omega * vi);
+                        }
+                    });
+                }
+                self.precondition(&w.p, &mut w.p_hat);
+                a.mul_vec(&w.p_hat, &mut w.v);
+                let rv = dot(&w.r_hat, &w.v);
+                let v_norm = norm2(&w.v);
+                if !(rv.is_finite() && v_norm.is_finite()) {
+                    return Err(breakdown(it, "non-finite value in A M^-1 p"));
+                }
+                if rv.abs() <= eps * r_hat_norm * v_norm {
+                    if fresh {
+                        return Err(breakdown(it, "(r0, A M^-1 p) vanished"));
+                    }
+                    break;
+                }
+                alpha = rho / rv;
+                it += 1;
+                // s = r - alpha v, stored in r.
+                axpy(-alpha, &w.v, &mut w.r);
+                let s_norm = norm2(&w.r);
+                if !(alpha.is_finite() && s_norm.is_finite()) {
+                    return Err(breakdown(it, "non-finite alpha or s"));
+                }
+                if s_norm <= tol_abs {
+                    // Converged at the half step; confirmed on the true residual below.
+                    axpy(alpha, &w.p_hat, x);
+                    break;
+                }
+                self.precondition(&w.r, &mut w.s_hat);
+                a.mul_vec(&w.s_hat, &mut w.t);
+                let tt = dot(&w.t, &w.t);
+                let ts = dot(&w.t, &w.r);
+                if !(tt.is_finite() && ts.is_finite()) {
+                    return Err(breakdown(it, "non-finite value in A M^-1 s"));
+                }
+                if tt == 0.0 || ts.abs() <= eps * tt.sqrt() * s_norm {
+                    // omega ~ 0: keep the half step, then restart from the true residual.
+                    axpy(alpha, &w.p_hat, x);
+                    if fresh {
+                        return Err(breakdown(it, "omega vanished"));
+                    }
+                    break;
+                }
+                omega = ts / tt;
+                {
+                    let (ph, sh) = (&w.p_hat, &w.s_hat);
+                    for_chunks(x, |o, xc| {
+                        let m = xc.len();
+                        for ((xi, pi), si) in xc.iter_mut().zip(&ph[o..o + m]).zip(&sh[o..o + m]) {
+                            *xi += alpha * pi + omega * si;
+                        }
+                    });
+                }
+                axpy(-omega, &w.t, &mut w.r);
+                r_norm = norm2(&w.r);
+                if !(omega.is_finite() && r_norm.is_finite()) {
+                    return Err(breakdown(it, "non-finite omega or residual"));
+                }
+                if r_norm <= tol_abs {
+                    // Confirmed on the true residual below.
+                    break;
+                }
+                rho_prev = rho;
+                fresh = false;
+            }
+            // The recursive residual met the tolerance, or a near-breakdown: recompute the true
+            // residual; converged if it meets the tolerance, otherwise restart from it.
+            a.residual(x, b, &mut w.r);
+            r_norm = norm2(&w.r);
+            if !r_norm.is_finite() {
+                return Err(breakdown(it, "non-finite residual"));
+            }
+            if r_norm <= tol_abs {
+                return Ok(SolveInfo {
+                    iterations: it,
+                    residual: r_norm / b_norm,
+                });
+            }
+        }
+    }
+}
+
+impl LinearSolver for BiCgStab {
+    /// Solves `A x = b` from the initial guess in `x`.
+    ///
+    /// `b = 0` gives `x = 0` after 0 iterations. A matrix in CSC storage is converted to CSR
+    /// first (one copy per solve).
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::Dimension`] for a non-square matrix or mismatched vector lengths;
+    /// [`SolveError::InvalidInput`] for a NaN or infinity in `b`, `x` or the matrix, or an
+    /// invalid tolerance; [`SolveError::Preconditioner`] when the preconditioner cannot be built
+    /// (zero diagonal or pivot, naming the row); [`SolveError::Breakdown`] on a breakdown of the
+    /// method; [`SolveError::NotConverged`] with the true relative residual when
+    /// `max_iterations` is reached.
+    fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
+        self.check_inputs(a, b, x)?;
+        with_csr(a, |m| self.solve_csr(m, b, x))
+    }
+
+    fn name(&self) -> String {
+        match self.preconditioner {
+            Preconditioner::None => "bicgstab".to_string(),
+            p => format!("bicgstab+{}", p.name()),
+        }
+    }
+}

@@ -1,0 +1,139 @@
+//! Dense vector kernels of the native solver: dot products, norms and element-wise updates.
+//!
+//! Vectors shorter than [`PAR_THRESHOLD`] are processed sequentially, longer ones with rayon.
+//!
+//! # Determinism
+//!
+//! Dot products are summed in fixed blocks of [`DOT_BLOCK`] entries: every block is summed
+//! sequentially (by one thread, in a fixed order), then the block sums are added in block order.
+//! The same blocking is used on the sequential path, so the result depends neither on rayon's
+//! scheduling nor on the number of threads: a solve is bit-for-bit reproducible on any machine
+//! with the same floating-point semantics. Element-wise updates are independent per entry and
+//! therefore exact regardless of how they are split.
+
+use rayon::prelude::*;
+
+/// Vector length from which the kernels run in parallel.
+pub const PAR_THRESHOLD: usize = 8192;
+
+/// Block length of the deterministic dot-product reduction.
+pub const DOT_BLOCK: usize = 4096;
+
+/// Chunk length of parallel element-wise updates.
+const UPDATE_CHUNK: usize = 4096;
+
+/// Sum of `x[i] * y[i]` over one block, with four interleaved accumulators (fixed order).
+#[inline]
+fn block_dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let xc = x.chunks_exact(4);
+    let yc = y.chunks_exact(4);
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (a, b) in xc.zip(yc) {
+        acc[0] += a[0] * b[0];
+        acc[1] += a[1] * b[1];
+        acc[2] += a[2] * b[2];
+        acc[3] += a[3] * b[3];
+    }
+    let mut tail = 0.0;
+    for (a, b) in xr.iter().zip(yr) {
+        tail += a * b;
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail
+}
+
+/// Deterministic dot product `x . y` (see the module documentation). The slices must have equal
+/// length (checked in debug builds; the shorter length is used otherwise).
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    debug_assert_eq!(x.len(), y.len());
+    if x.len() < PAR_THRESHOLD {
+        x.chunks(DOT_BLOCK)
+            .zip(y.chunks(DOT_BLOCK))
+            .fold(0.0, |s, (a, b)| s + block_dot(a, b))
+    } else {
+        let partial: Vec<f64> = x
+            .par_chunks(DOT_BLOCK)
+            .zip(y.par_chunks(DOT_BLOCK))
+            .map(|(a, b)| block_dot(a, b))
+            .collect();
+        partial.iter().fold(0.0, |s, v| s + v)
+    }
+}
+
+/// Euclidean norm, computed with [`dot`] (deterministic).
+pub fn norm2(x: &[f64]) -> f64 {
+    dot(x, x).sqrt()
+}
+
+/// Runs `f(offset, chunk)` over `y` split into chunks (in parallel for long vectors). `offset` is
+/// the index of `chunk[0]` in `y`, so `f` can address other vectors with the same range.
+pub fn for_chunks<F>(y: &mut [f64], f: F)
+where
+    F: Fn(usize, &mut [f64]) + Sync + Send,
+{
+    if y.len() < PAR_THRESHOLD {
+        f(0, y);
+    } else {
+        y.par_chunks_mut(UPDATE_CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| f(c * UPDATE_CHUNK, chunk));
+    }
+}
+
+/// `y += a * x`.
+pub fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for_chunks(y, |o, yc| {
+        let m = yc.len();
+        for (yi, xi) in yc.iter_mut().zip(&x[o..o + m]) {
+            *yi += a * xi;
+        }
+    });
+}
+
+/// `y.copy_from_slice(x)`, in parallel for long vectors.
+pub fn copy(x: &[f64], y: &mut [f64]) {
+    for_chunks(y, |o, yc| yc.copy_from_slice(&x[o..o + yc.len()]));
+}
+
+/// Index and value of the first non-finite entry of `x`, if any.
+pub fn first_non_finite(x: &[f64]) -> Option<(usize, f64)> {
+    x.iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(i, v)| (i, *v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dot_is_blockwise_and_path_independent() {
+        let n = 3 * DOT_BLOCK + 17 + PAR_THRESHOLD;
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 7919) % 1013) as f64 * 1e-3 - 0.5)
+            .collect();
+        let y: Vec<f64> = (0..n).map(|i| ((i * 104729) % 997) as f64 * 1e-2).collect();
+        let reference = x
+            .chunks(DOT_BLOCK)
+            .zip(y.chunks(DOT_BLOCK))
+            .fold(0.0, |s, (a, b)| s + block_dot(a, b));
+        assert_eq!(dot(&x, &y).to_bits(), reference.to_bits());
+        let naive: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+        assert!((dot(&x, &y) - naive).abs() <= 1e-9 * naive.abs().max(1.0));
+    }
+
+    #[test]
+    fn axpy_and_copy_long_vectors() {
+        let n = PAR_THRESHOLD * 2 + 5;
+        let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut y = vec![1.0; n];
+        axpy(2.0, &x, &mut y);
+        assert!(y
+            .iter()
+            .enumerate()
+            .all(|(i, v)| *v == 1.0 + 2.0 * i as f64));
+        copy(&x, &mut y);
+        assert_eq!(x, y);
+    }
+}
