@@ -4,6 +4,25 @@
 //! free-surface water flows in two dimensions, after Simone, Cannata and Fourtakas (2026).
 #![warn(missing_docs)]
 
+pub mod corrector;
+pub mod free_surface;
 pub mod geometry;
+pub mod kernel;
 pub mod linsolve;
 pub mod math;
+pub mod mdbc;
+pub mod neighbours;
+pub mod operators;
+pub mod output;
+pub mod params;
+pub mod particles;
+pub mod ppe;
+pub mod predictor;
+pub mod shifting;
+pub mod solver;
+pub mod timestep;
+
+pub use geometry::{FluidRegion, Geometry, Wall, WallCondition, WallMotion};
+pub use math::{Real, Vector};
+pub use params::Parameters;
+pub use solver::{Fields, Solver, StepError, StepReport};

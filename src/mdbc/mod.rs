@@ -1,0 +1,326 @@
+//! Modified Dynamic Boundary Conditions for ISPH, all in one place (paper sections 3.1-3.2):
+//! the dummies' wall data, C_van activation, mirror-point velocities (Eq. 12), dummy velocities
+//! (Eq. 10-11), edge-point velocities with C_cut (Eq. 14-15), and the mirror-point pressure
+//! weights of the dummy rows of the PPE (Eq. 19-21).
+
+use crate::geometry::{GeneratedParticles, Wall, WallCondition, WallMotion};
+use crate::kernel::Kernel;
+use crate::math::{Real, Vector};
+use crate::neighbours::{CellGrid, Pairs};
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+/// State of one wall during the run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallState {
+    /// Host identifier.
+    pub id: u32,
+    /// Velocity condition.
+    pub condition: WallCondition,
+    /// Motion kind.
+    pub motion: WallMotion,
+    /// Current velocity in m/s (zero for fixed walls).
+    pub velocity: Vector,
+}
+
+/// Wall data of every dummy particle (indexed by dummy number `k = i - n_fluid`) and the edge points.
+#[derive(Clone, Debug, Default)]
+pub struct Boundary {
+    /// Walls, in the order of the geometry.
+    pub walls: Vec<WallState>,
+    /// Unit normal of each dummy, from the dummy towards its mirror point (into the fluid).
+    pub normal: Vec<Vector>,
+    /// Mirror point of each dummy.
+    pub mirror: Vec<Vector>,
+    /// Distance dummy -> mirror point (`d_dm`).
+    pub mirror_distance: Vec<Real>,
+    /// Edge point index of each dummy.
+    pub edge_of: Vec<usize>,
+    /// Wall index of each dummy.
+    pub wall_of: Vec<usize>,
+    /// Whether C_van applies to the dummy (its wall is not horizontal).
+    pub c_van_subject: Vec<bool>,
+    /// Edge points on the walls.
+    pub edges: Vec<Vector>,
+    /// Wall index of each edge point.
+    pub edge_wall: Vec<usize>,
+    /// Whether each dummy takes part in the current step.
+    pub active: Vec<bool>,
+}
+
+/// A dummy whose normal is within this angle of the upward direction belongs to a "horizontal"
+/// wall in the sense of C_van and is always active: 45 degrees, so the paper's 1:3 berm slope
+/// (18.4 degrees) counts as horizontal and its vertical breakwater face as vertical.
+pub const HORIZONTAL_WALL_COS: Real = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Largest sum of absolute mirror weights accepted from the first-order extrapolation.
+pub const MAX_LEBESGUE: Real = 2.0;
+
+impl Boundary {
+    /// Builds the wall data from generated particles; `up` is the unit vector against gravity.
+    pub fn new(generated: &GeneratedParticles, walls: &[Wall], up: Vector) -> Self {
+        let n = generated.dummies.len();
+        let mut b = Boundary {
+            walls: walls
+                .iter()
+                .map(|w| WallState {
+                    id: w.id,
+                    condition: w.condition,
+                    motion: w.motion,
+                    velocity: Vector::zeros(),
+                })
+                .collect(),
+            normal: Vec::with_capacity(n),
+            mirror: Vec::with_capacity(n),
+            mirror_distance: Vec::with_capacity(n),
+            edge_of: Vec::with_capacity(n),
+            wall_of: Vec::with_capacity(n),
+            c_van_subject: Vec::with_capacity(n),
+            edges: generated.edges.clone(),
+            edge_wall: generated.edge_walls.clone(),
+            active: vec![true; n],
+        };
+        for d in &generated.dummies {
+            b.normal.push(d.normal);
+            b.mirror.push(d.mirror);
+            b.mirror_distance.push(d.mirror_distance);
+            b.edge_of.push(d.edge);
+            b.wall_of.push(d.wall);
+            b.c_van_subject
+                .push(d.normal.dot(&up) < HORIZONTAL_WALL_COS);
+        }
+        b
+    }
+
+    /// Number of dummies.
+    pub fn len(&self) -> usize {
+        self.normal.len()
+    }
+
+    /// True when there are no dummies.
+    pub fn is_empty(&self) -> bool {
+        self.normal.is_empty()
+    }
+
+    /// Velocity of the wall of dummy `k`.
+    #[inline]
+    pub fn wall_velocity(&self, k: usize) -> Vector {
+        self.walls[self.wall_of[k]].velocity
+    }
+
+    /// Decides which dummies take part in this step.
+    ///
+    /// A dummy is active when some fluid particle lies within the kernel support of its mirror
+    /// point (otherwise its row would have no fluid to extrapolate from, and a dry stretch of
+    /// wall would make the PPE singular), and, with C_van on and for a non-horizontal wall,
+    /// some fluid neighbour `j` of the dummy has `(r_j - r_d) . up > -dx / 2` (the paper's
+    /// `y_d - 0.5 dx < y_j`, written against gravity so it holds for any gravity direction).
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_activity<K: Kernel>(
+        &mut self,
+        positions: &[Vector],
+        n_fluid: usize,
+        grid: &CellGrid,
+        kernel: &K,
+        dx: Real,
+        up: Vector,
+        c_van: bool,
+    ) {
+        let s2 = kernel.support() * kernel.support();
+        let active: Vec<bool> = (0..self.len())
+            .into_par_iter()
+            .map(|k| {
+                let m = self.mirror[k];
+                let mut wet = false;
+                grid.for_each_candidate(&m, |j| {
+                    if j < n_fluid && (positions[j] - m).norm_squared() < s2 {
+                        wet = true;
+                    }
+                });
+                if !wet {
+                    return false;
+                }
+                if !(c_van && self.c_van_subject[k]) {
+                    return true;
+                }
+                let rd = positions[n_fluid + k];
+                let mut below = false;
+                grid.for_each_candidate(&rd, |j| {
+                    if j < n_fluid {
+                        let d = positions[j] - rd;
+                        if d.norm_squared() < s2 && d.dot(&up) > -0.5 * dx {
+                            below = true;
+                        }
+                    }
+                });
+                below
+            })
+            .collect();
+        self.active = active;
+    }
+
+    /// Mirror-point velocities (Eq. 12): Shepard average over the fluid neighbours only.
+    /// `pairs` are the mirror points' lists; `v` the particle velocities.
+    pub fn mirror_velocities(&self, pairs: &Pairs, n_fluid: usize, v: &[Vector]) -> Vec<Vector> {
+        (0..self.len())
+            .into_par_iter()
+            .map(|k| {
+                let (mut num, mut den) = (Vector::zeros(), 0.0);
+                for p in pairs.range(k) {
+                    let j = pairs.j[p] as usize;
+                    if j < n_fluid {
+                        num += v[j] * pairs.w[p];
+                        den += pairs.w[p];
+                    }
+                }
+                if den > 0.0 {
+                    num / den
+                } else {
+                    Vector::zeros()
+                }
+            })
+            .collect()
+    }
+
+    /// Dummy velocities from the mirror velocities (Eq. 10-11), relative to the wall velocity:
+    /// no-slip `v_d = 2 v_w - v_m`; free-slip keeps the tangential part of `v_m` and reflects
+    /// the normal part about the wall's normal velocity.
+    pub fn dummy_velocities(&self, v_mirror: &[Vector]) -> Vec<Vector> {
+        (0..self.len())
+            .map(|k| {
+                let vw = self.wall_velocity(k);
+                let rel = v_mirror[k] - vw;
+                match self.walls[self.wall_of[k]].condition {
+                    WallCondition::NoSlip => vw - rel,
+                    WallCondition::FreeSlip => {
+                        let n = self.normal[k];
+                        vw + rel - n * (2.0 * rel.dot(&n))
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// Edge-point velocities (Eq. 14-15): `v_e = sum_j V v_j W_ej C_cut,j / sum_j V W_ej` over
+    /// the fluid neighbours of each edge point, `C_cut = exp((dx/2 - d_w)/(beta dx))` for
+    /// free-surface particles (1 for the others), `d_w` the particle's distance to the nearest
+    /// wall. The normalisation leaves C_cut out on purpose: otherwise it would cancel for a lone
+    /// particle, which is the case it exists for.
+    #[allow(clippy::too_many_arguments)]
+    pub fn edge_velocities(
+        &self,
+        pairs: &Pairs,
+        v: &[Vector],
+        free_surface: &[bool],
+        wall_distance: &[Real],
+        dx: Real,
+        beta: Real,
+        c_cut: bool,
+    ) -> Vec<Vector> {
+        (0..self.edges.len())
+            .into_par_iter()
+            .map(|e| {
+                let (mut num, mut den) = (Vector::zeros(), 0.0);
+                for p in pairs.range(e) {
+                    let j = pairs.j[p] as usize;
+                    let w = pairs.w[p];
+                    let c = if c_cut && free_surface[j] {
+                        ((0.5 * dx - wall_distance[j]) / (beta * dx)).exp()
+                    } else {
+                        1.0
+                    };
+                    num += v[j] * (w * c);
+                    den += w;
+                }
+                if den > 0.0 {
+                    num / den
+                } else {
+                    Vector::zeros()
+                }
+            })
+            .collect()
+    }
+
+    /// Extrapolation weights of each mirror point for the dummy rows (Eq. 19-20), one per pair
+    /// of `pairs` (fluid and active dummy neighbours of the mirror point).
+    ///
+    /// `first_order` uses moving-least-squares weights on `[1, x, y]` that reproduce linear
+    /// fields exactly (so the hydrostatic pressure is extrapolated without the bias a Shepard
+    /// average has next to the free surface), falling back to Shepard weights when the moment
+    /// matrix is ill-conditioned; otherwise the paper's Shepard weights `W_mj / sum W_mk`.
+    /// Returns the weights and the number of fallbacks.
+    pub fn mirror_weights(
+        &self,
+        pairs: &Pairs,
+        positions: &[Vector],
+        h: Real,
+        first_order: bool,
+    ) -> (Vec<Real>, usize) {
+        let per: Vec<(Vec<Real>, bool)> = (0..self.len())
+            .into_par_iter()
+            .map(|k| {
+                let range = pairs.range(k);
+                let sum: Real = range.clone().map(|p| pairs.w[p]).sum();
+                let shepard = || range.clone().map(|p| pairs.w[p] / sum).collect::<Vec<_>>();
+                if sum <= 0.0 {
+                    return (vec![0.0; range.len()], false);
+                }
+                if !first_order {
+                    return (shepard(), false);
+                }
+                let m = self.mirror[k];
+                let mut mom = Matrix3::zeros();
+                for p in range.clone() {
+                    let d = (positions[pairs.j[p] as usize] - m) / h;
+                    let b = Vector3::new(1.0, d.x, d.y);
+                    mom += b * b.transpose() * (pairs.w[p] / sum);
+                }
+                let eig = mom.symmetric_eigenvalues();
+                let (lmin, lmax) = (eig.min(), eig.max());
+                if !(lmin > 1e-3 * lmax) {
+                    return (shepard(), true);
+                }
+                let Some(inv) = mom.try_inverse() else {
+                    return (shepard(), true);
+                };
+                let beta = inv.column(0).into_owned();
+                let w: Vec<Real> = range
+                    .clone()
+                    .map(|p| {
+                        let d = (positions[pairs.j[p] as usize] - m) / h;
+                        (pairs.w[p] / sum) * (beta[0] + beta[1] * d.x + beta[2] * d.y)
+                    })
+                    .collect();
+                // A mirror point outside the hull of its neighbours (next to a dry stretch of
+                // wall, at the tip of a surge front) extrapolates: its weights grow large and of
+                // both signs. Past a Lebesgue constant of MAX_LEBESGUE use the bounded Shepard
+                // weights (whose constant is 1).
+                let lebesgue: Real = w.iter().map(|x| x.abs()).sum();
+                if !(lebesgue <= MAX_LEBESGUE) {
+                    return (shepard(), true);
+                }
+                (w, false)
+            })
+            .collect();
+        let fallbacks = per.iter().filter(|x| x.1).count();
+        (per.into_iter().flat_map(|x| x.0).collect(), fallbacks)
+    }
+
+    /// Moves the dummies, mirrors and edges of prescribed walls by `velocity * dt`.
+    pub fn move_walls(&mut self, dummy_positions: &mut [Vector], dt: Real) {
+        for k in 0..self.len() {
+            let w = &self.walls[self.wall_of[k]];
+            if w.motion == WallMotion::Prescribed {
+                let d = w.velocity * dt;
+                dummy_positions[k] += d;
+                self.mirror[k] += d;
+            }
+        }
+        for e in 0..self.edges.len() {
+            let w = &self.walls[self.edge_wall[e]];
+            if w.motion == WallMotion::Prescribed {
+                self.edges[e] += w.velocity * dt;
+            }
+        }
+    }
+}

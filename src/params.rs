@@ -1,0 +1,241 @@
+//! Solver parameters: one struct, documented defaults, validated on construction.
+
+use crate::math::{vector, Real, Vector};
+use serde::{Deserialize, Serialize};
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum TimeStepping {
+    /// A fixed step in seconds (the paper: 5e-5 s for the dam break, 1e-4 s for waves).
+    Fixed(Real),
+    /// `dt = min(cfl dx / v_max, 0.125 h^2 / nu, 0.25 sqrt(h / |a|_max), dt_max)`.
+    Adaptive {
+        /// Courant number on the particle spacing (paper: 0.1).
+        cfl: Real,
+        /// Upper bound in seconds. `None` derives it from the initial water column:
+        /// `cfl dx / sqrt(2 g H)`, `H` the fluid's initial height, because at rest the Courant
+        /// limit says nothing and still water needs a bound of its own.
+        dt_max: Option<Real>,
+    },
+}
+
+/// Preconditioner of the native BiCGStab pressure solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PpePreconditioner {
+    /// Inverse diagonal.
+    Jacobi,
+    /// Incomplete LU on the matrix pattern.
+    Ilu0,
+}
+
+/// Every tunable of the solver, with SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Parameters {
+    /// Particle spacing `dx` in m. Default 0.01.
+    pub dx: Real,
+    /// Smoothing length over particle spacing, `h / dx`. Default 1.3: a Wendland C2 support of
+    /// 2.6 dx holds about 21 neighbours in 2D, enough for a well-conditioned kernel correction,
+    /// while larger values (1.6 was tried) smear the free surface and destabilise still water.
+    pub h_over_dx: Real,
+    /// Layers of dummy particles behind each wall. Default `ceil(2 h / dx)` = 3.
+    pub n_layers: Option<usize>,
+    /// Reference density in kg/m^3. Default 1000.
+    pub rho: Real,
+    /// Kinematic viscosity in m^2/s. Default 1e-6 (water at 20 C).
+    pub nu: Real,
+    /// Gravitational acceleration in m/s^2. Default (0, -9.81).
+    pub gravity: Vector,
+    /// Time stepping. Default adaptive, CFL 0.1.
+    pub time_stepping: TimeStepping,
+    /// Free-surface threshold on the divergence of position (2 inside a full 2D support).
+    /// Default 1.5.
+    pub free_surface_threshold: Real,
+    /// Shifting coefficient `C_shift` of Eq. 9 (<= 0.5). Default 0.1; 0 disables shifting.
+    pub shift_coefficient: Real,
+    /// Largest shift per step, as a fraction of `dx`. Default 0.05.
+    pub shift_max_fraction: Real,
+    /// `beta` of C_cut (Eq. 15). Default 0.1.
+    pub c_cut_beta: Real,
+    /// Apply C_cut to the edge-point velocity (Eq. 14-15). Default true.
+    pub c_cut: bool,
+    /// Apply C_van to dummies of non-horizontal walls (section 3.2). Default true.
+    pub c_van: bool,
+    /// First-order consistent (moving least squares) mirror-point pressure weights instead of the
+    /// paper's Shepard average. Default true.
+    pub first_order_mirror: bool,
+    /// Let the mirror-point pressure extrapolation of the dummy rows (Eq. 19) sum over the active
+    /// dummies as well as the fluid, as the paper does. Default false: fluid only. With dummies in
+    /// the sum, a stretch of wall that the fluid barely touches (a surge front) couples its dummy
+    /// rows into a nearly singular block whose pressures blow up; first-order weights over the
+    /// fluid alone reproduce the hydrostatic pressure exactly and keep every dummy row bounded.
+    pub mirror_includes_dummies: bool,
+    /// Relaxation coefficient `gamma` of the volume-error source `gamma rho (1 - C/C_ref) / dt^2`
+    /// in the PPE. Default 0.05; 0 gives the paper's pure divergence source.
+    pub volume_relaxation: Real,
+    /// Relative residual tolerance of the PPE solve. Default 1e-8.
+    pub ppe_tolerance: Real,
+    /// Iteration limit of the PPE solve. Default 2000.
+    pub ppe_max_iterations: usize,
+    /// Preconditioner of the PPE solve. Default ILU(0).
+    pub ppe_preconditioner: PpePreconditioner,
+    /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
+    pub reorder_interval: usize,
+    /// Fall back to the plain kernel gradient where the smallest eigenvalue of the correction
+    /// moment matrix (1 for a full support) is below this. Default 0.2.
+    pub correction_min_eigenvalue: Real,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Self {
+            dx: 0.01,
+            h_over_dx: 1.3,
+            n_layers: None,
+            rho: 1000.0,
+            nu: 1e-6,
+            gravity: vector(0.0, -9.81),
+            time_stepping: TimeStepping::Adaptive {
+                cfl: 0.1,
+                dt_max: None,
+            },
+            free_surface_threshold: 1.5,
+            shift_coefficient: 0.1,
+            shift_max_fraction: 0.05,
+            c_cut_beta: 0.1,
+            c_cut: true,
+            c_van: true,
+            first_order_mirror: true,
+            mirror_includes_dummies: false,
+            volume_relaxation: 0.05,
+            ppe_tolerance: 1e-8,
+            ppe_max_iterations: 2000,
+            ppe_preconditioner: PpePreconditioner::Ilu0,
+            reorder_interval: 25,
+            correction_min_eigenvalue: 0.2,
+        }
+    }
+}
+
+/// A parameter that is out of range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("invalid parameter `{name}` = {value}: {reason}")]
+pub struct ParameterError {
+    /// Field name.
+    pub name: &'static str,
+    /// Offending value, printed.
+    pub value: String,
+    /// What the valid range is.
+    pub reason: &'static str,
+}
+
+impl Parameters {
+    /// Smoothing length `h` in m.
+    pub fn h(&self) -> Real {
+        self.h_over_dx * self.dx
+    }
+
+    /// Dummy layers: the explicit value or `ceil(2 h / dx)`.
+    pub fn layers(&self) -> usize {
+        self.n_layers
+            .unwrap_or_else(|| (2.0 * self.h_over_dx - 1e-9).ceil() as usize)
+    }
+
+    /// Checks every field; the first offending one is named in the error.
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        fn bad(
+            name: &'static str,
+            value: impl std::fmt::Debug,
+            reason: &'static str,
+        ) -> ParameterError {
+            ParameterError {
+                name,
+                value: format!("{value:?}"),
+                reason,
+            }
+        }
+        let pos = |name, v: Real| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(name, v, "must be finite and > 0"))
+            }
+        };
+        let nonneg = |name, v: Real| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad(name, v, "must be finite and >= 0"))
+            }
+        };
+        pos("dx", self.dx)?;
+        if !(self.h_over_dx.is_finite() && (0.5..=4.0).contains(&self.h_over_dx)) {
+            return Err(bad("h_over_dx", self.h_over_dx, "must lie in [0.5, 4]"));
+        }
+        if self.n_layers == Some(0) {
+            return Err(bad("n_layers", 0, "must be at least 1"));
+        }
+        pos("rho", self.rho)?;
+        nonneg("nu", self.nu)?;
+        if !(self.gravity.x.is_finite() && self.gravity.y.is_finite()) {
+            return Err(bad("gravity", self.gravity, "must be finite"));
+        }
+        match self.time_stepping {
+            TimeStepping::Fixed(dt) => pos("time_stepping.dt", dt)?,
+            TimeStepping::Adaptive { cfl, dt_max } => {
+                if !(cfl.is_finite() && cfl > 0.0 && cfl <= 1.0) {
+                    return Err(bad("time_stepping.cfl", cfl, "must lie in (0, 1]"));
+                }
+                if let Some(d) = dt_max {
+                    pos("time_stepping.dt_max", d)?;
+                }
+            }
+        }
+        if !(self.free_surface_threshold.is_finite()
+            && self.free_surface_threshold > 0.0
+            && self.free_surface_threshold < 2.0)
+        {
+            return Err(bad(
+                "free_surface_threshold",
+                self.free_surface_threshold,
+                "must lie in (0, 2)",
+            ));
+        }
+        if !(self.shift_coefficient.is_finite() && (0.0..=0.5).contains(&self.shift_coefficient)) {
+            return Err(bad(
+                "shift_coefficient",
+                self.shift_coefficient,
+                "must lie in [0, 0.5]",
+            ));
+        }
+        nonneg("shift_max_fraction", self.shift_max_fraction)?;
+        pos("c_cut_beta", self.c_cut_beta)?;
+        if !(self.volume_relaxation.is_finite() && (0.0..=1.0).contains(&self.volume_relaxation)) {
+            return Err(bad(
+                "volume_relaxation",
+                self.volume_relaxation,
+                "must lie in [0, 1]",
+            ));
+        }
+        if !(self.ppe_tolerance.is_finite() && self.ppe_tolerance > 0.0 && self.ppe_tolerance < 1.0)
+        {
+            return Err(bad(
+                "ppe_tolerance",
+                self.ppe_tolerance,
+                "must lie in (0, 1)",
+            ));
+        }
+        if self.ppe_max_iterations == 0 {
+            return Err(bad("ppe_max_iterations", 0, "must be at least 1"));
+        }
+        if !(self.correction_min_eigenvalue.is_finite()
+            && (0.0..1.0).contains(&self.correction_min_eigenvalue))
+        {
+            return Err(bad(
+                "correction_min_eigenvalue",
+                self.correction_min_eigenvalue,
+                "must lie in [0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}

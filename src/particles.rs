@@ -1,0 +1,80 @@
+//! Particle storage as a structure of arrays.
+//!
+//! Fluid particles occupy indices `0..n_fluid`, dummy particles `n_fluid..len()`. Dummies never
+//! change index; fluid particles are reordered by cell now and then, and `id` keeps each one's
+//! original index so fields are reported in a stable order.
+
+use crate::math::{Real, Vector};
+
+/// Particle kind, as reported in the fields (`0` fluid, `1` dummy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[repr(u8)]
+pub enum Kind {
+    /// A fluid particle.
+    Fluid = 0,
+    /// A dummy (wall) particle.
+    Dummy = 1,
+}
+
+/// The fluid and dummy particles of a simulation.
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    /// Number of fluid particles; they come first.
+    pub n_fluid: usize,
+    /// Positions in m.
+    pub position: Vec<Vector>,
+    /// Velocities in m/s (for dummies, the wall-condition velocity of the last step).
+    pub velocity: Vec<Vector>,
+    /// Pressures in Pa (zero for inactive dummies).
+    pub pressure: Vec<Real>,
+    /// Original index of each particle (fluid: generation order; dummies: `n_fluid + k`).
+    pub id: Vec<u32>,
+    /// Free-surface flag of each fluid particle (length `n_fluid`).
+    pub free_surface: Vec<bool>,
+    /// Reference kernel sum of each fluid particle for the volume-error source (length `n_fluid`).
+    pub kernel_sum_ref: Vec<Real>,
+    /// Distance to the free surface when `kernel_sum_ref` was taken, in m (`INFINITY` when the
+    /// support was not cut by the surface).
+    pub surface_distance_ref: Vec<Real>,
+}
+
+impl Particles {
+    /// Total number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// True when there is no particle.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Number of dummy particles.
+    pub fn n_dummy(&self) -> usize {
+        self.len() - self.n_fluid
+    }
+
+    /// Kind of particle `i`.
+    pub fn kind(&self, i: usize) -> Kind {
+        if i < self.n_fluid {
+            Kind::Fluid
+        } else {
+            Kind::Dummy
+        }
+    }
+
+    /// Applies a permutation to the fluid particles: new fluid `k` is old fluid `perm[k]`.
+    pub fn permute_fluid(&mut self, perm: &[usize]) {
+        fn apply<T: Copy>(v: &mut [T], perm: &[usize]) {
+            let old: Vec<T> = perm.iter().map(|&i| v[i]).collect();
+            v[..perm.len()].copy_from_slice(&old);
+        }
+        apply(&mut self.position, perm);
+        apply(&mut self.velocity, perm);
+        apply(&mut self.pressure, perm);
+        apply(&mut self.id, perm);
+        apply(&mut self.free_surface, perm);
+        apply(&mut self.kernel_sum_ref, perm);
+        apply(&mut self.surface_distance_ref, perm);
+    }
+}

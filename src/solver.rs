@@ -1,0 +1,761 @@
+//! The solver: one ISPH time step with mDBC walls, stage by stage as in the paper (section 2),
+//! and the probes a host reads between steps.
+
+use crate::corrector;
+use crate::free_surface;
+use crate::geometry::{
+    self, GeneratedParticles, Geometry, GeometryError, GeometryOptions, Wall, WallMotion,
+};
+use crate::kernel::{Kernel, WendlandC2};
+use crate::linsolve::{BiCgStab, LinearSolver, Preconditioner, SolveError};
+use crate::math::{Matrix, Real, Vector};
+use crate::mdbc::Boundary;
+use crate::neighbours::{CellGrid, Pairs};
+use crate::operators::{self, CutFraction};
+use crate::params::{ParameterError, Parameters, PpePreconditioner};
+use crate::particles::Particles;
+use crate::ppe::{self, NO_ROW};
+use crate::predictor::{self, EddyViscosity, Laminar};
+use crate::shifting;
+use crate::timestep;
+use rayon::prelude::*;
+
+/// Why a solver could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// A parameter is out of range.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// The geometry is invalid.
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+    /// There is no fluid particle.
+    #[error("the geometry holds no fluid particle")]
+    NoFluid,
+}
+
+/// Why a step failed. The solver state is left as it was before the step.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum StepError {
+    /// The pressure Poisson equation could not be solved.
+    #[error("pressure Poisson equation failed at t = {time:.6} s: {source}")]
+    Ppe {
+        /// Time at the start of the step.
+        time: Real,
+        /// The linear solver's error.
+        source: SolveError,
+    },
+    /// The PPE could not be assembled.
+    #[error("pressure Poisson equation assembly failed at t = {time:.6} s: {reason}")]
+    Assembly {
+        /// Time at the start of the step.
+        time: Real,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A non-finite value appeared.
+    #[error("non-finite {what} of particle {id} at t = {time:.6} s")]
+    NonFinite {
+        /// Which field.
+        what: &'static str,
+        /// Particle id.
+        id: u32,
+        /// Time at the start of the step.
+        time: Real,
+    },
+    /// A fluid particle left the domain (the walls' bounding box grown by ten supports).
+    #[error("fluid particle {id} left the domain at ({x:.4}, {y:.4}) m, t = {time:.6} s")]
+    LeftDomain {
+        /// Particle id.
+        id: u32,
+        /// Position x in m.
+        x: Real,
+        /// Position y in m.
+        y: Real,
+        /// Time at the start of the step.
+        time: Real,
+    },
+    /// The requested step is not a finite positive number.
+    #[error("invalid time step {0}")]
+    InvalidTimeStep(Real),
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StepReport {
+    /// Time after the step, in s.
+    pub time: Real,
+    /// Step length in s.
+    pub dt: Real,
+    /// Krylov iterations of the PPE solve.
+    pub ppe_iterations: usize,
+    /// Final relative residual of the PPE solve.
+    pub ppe_residual: Real,
+    /// Unknowns of the PPE.
+    pub ppe_unknowns: usize,
+    /// Fluid particles.
+    pub n_fluid: usize,
+    /// Fluid particles flagged free surface.
+    pub n_free_surface: usize,
+    /// Dummies that took part in the step.
+    pub n_active_dummies: usize,
+    /// Largest fluid speed after the step, in m/s.
+    pub max_speed: Real,
+}
+
+/// Fields of the fluid and dummy particles, in original order (by id).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Fields {
+    /// Positions in m.
+    pub position: Vec<Vector>,
+    /// Velocities in m/s.
+    pub velocity: Vec<Vector>,
+    /// Pressures in Pa.
+    pub pressure: Vec<Real>,
+    /// 0 fluid, 1 dummy.
+    pub kind: Vec<u8>,
+    /// Free-surface flag (false for dummies).
+    pub free_surface: Vec<bool>,
+}
+
+/// An ISPH solver with mDBC walls.
+pub struct Solver {
+    params: Parameters,
+    kernel: WendlandC2,
+    particles: Particles,
+    boundary: Boundary,
+    linear: Box<dyn LinearSolver>,
+    eddy: Box<dyn EddyViscosity>,
+    cut: CutFraction,
+    time: Real,
+    steps: u64,
+    v_max: Real,
+    a_max: Real,
+    dt_max_default: Real,
+    domain: (Vector, Vector),
+    up: Vector,
+}
+
+/// Neighbour data and operator values at the start of a step.
+struct Snapshot {
+    grid: CellGrid,
+    pairs: Pairs,
+    kernel_sum: Vec<Real>,
+    correction: Vec<Matrix>,
+    free_surface: Vec<bool>,
+    surface_distance: Vec<Real>,
+    wall_distance: Vec<Real>,
+}
+
+impl Solver {
+    /// Builds a solver from parameters and a geometry (walls, fluid regions, explicit particles).
+    pub fn new(params: Parameters, geometry: &Geometry) -> Result<Self, BuildError> {
+        params.validate()?;
+        let options = GeometryOptions {
+            n_layers: params.layers(),
+            ..GeometryOptions::default()
+        };
+        let generated = geometry::generate(geometry, params.dx, &options)?;
+        Self::from_generated(params, &generated, &geometry.walls)
+    }
+
+    /// Builds a solver from already generated particles and the walls they came from.
+    pub fn from_generated(
+        params: Parameters,
+        generated: &GeneratedParticles,
+        walls: &[Wall],
+    ) -> Result<Self, BuildError> {
+        params.validate()?;
+        if generated.fluid.is_empty() {
+            return Err(BuildError::NoFluid);
+        }
+        let g = params.gravity.norm();
+        let up = if g > 0.0 {
+            -params.gravity / g
+        } else {
+            Vector::new(0.0, 1.0)
+        };
+        let n_fluid = generated.fluid.len();
+        let mut position = generated.fluid.clone();
+        position.extend(generated.dummies.iter().map(|d| d.position));
+        let n = position.len();
+        let particles = Particles {
+            n_fluid,
+            velocity: vec![Vector::zeros(); n],
+            pressure: vec![0.0; n],
+            id: (0..n as u32).collect(),
+            free_surface: vec![false; n_fluid],
+            kernel_sum_ref: vec![1.0; n_fluid],
+            surface_distance_ref: vec![Real::INFINITY; n_fluid],
+            position,
+        };
+        let boundary = Boundary::new(generated, walls, up);
+        let kernel = WendlandC2::new(params.h());
+        // Domain: bounding box of every particle and wall vertex, grown by ten supports.
+        let mut lo = Vector::repeat(Real::INFINITY);
+        let mut hi = Vector::repeat(Real::NEG_INFINITY);
+        for p in particles
+            .position
+            .iter()
+            .chain(walls.iter().flat_map(|w| w.points.iter()))
+        {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let margin = Vector::repeat(10.0 * kernel.support());
+        // Bound of the adaptive step at rest: the Courant limit at the speed a fall from the
+        // column's height would reach.
+        let (ymin, ymax) =
+            generated
+                .fluid
+                .iter()
+                .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), p| {
+                    let y = p.dot(&up);
+                    (a.min(y), b.max(y))
+                });
+        let height = (ymax - ymin + params.dx).max(params.dx);
+        let cfl = match params.time_stepping {
+            crate::params::TimeStepping::Adaptive { cfl, .. } => cfl,
+            crate::params::TimeStepping::Fixed(_) => 0.1,
+        };
+        let dt_max_default = cfl * params.dx / (2.0 * g.max(1e-12) * height).sqrt();
+        let mut linear = BiCgStab::default();
+        linear.tolerance = params.ppe_tolerance;
+        linear.max_iterations = params.ppe_max_iterations;
+        linear.preconditioner = match params.ppe_preconditioner {
+            PpePreconditioner::Jacobi => Preconditioner::Jacobi,
+            PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
+        };
+        let mut solver = Solver {
+            params,
+            kernel,
+            particles,
+            boundary,
+            linear: Box::new(linear),
+            eddy: Box::new(Laminar),
+            cut: CutFraction::wendland_c2(),
+            time: 0.0,
+            steps: 0,
+            v_max: 0.0,
+            a_max: 0.0,
+            dt_max_default,
+            domain: (lo - margin, hi + margin),
+            up,
+        };
+        let snap = solver.snapshot(&solver.particles.clone(), &mut solver.boundary.clone());
+        solver.particles.kernel_sum_ref = snap.kernel_sum.clone();
+        solver.particles.surface_distance_ref = snap.surface_distance.clone();
+        solver.particles.free_surface = snap.free_surface.clone();
+        Ok(solver)
+    }
+
+    /// The parameters in use.
+    pub fn parameters(&self) -> &Parameters {
+        &self.params
+    }
+
+    /// Simulated time in s.
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The particles (fluid first, in the current internal order).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The wall data.
+    pub fn boundary(&self) -> &Boundary {
+        &self.boundary
+    }
+
+    /// Replaces the PPE solver (for example with the PETSc backend).
+    pub fn set_linear_solver(&mut self, solver: Box<dyn LinearSolver>) {
+        self.linear = solver;
+    }
+
+    /// Replaces the eddy-viscosity model (laminar by default).
+    pub fn set_eddy_viscosity(&mut self, model: Box<dyn EddyViscosity>) {
+        self.eddy = model;
+    }
+
+    /// Prescribes the velocity of a wall with [`WallMotion::Prescribed`] for the next steps.
+    pub fn set_wall_velocity(&mut self, wall_id: u32, velocity: Vector) -> Result<(), String> {
+        if !(velocity.x.is_finite() && velocity.y.is_finite()) {
+            return Err(format!("wall {wall_id}: velocity is not finite"));
+        }
+        let w = self
+            .boundary
+            .walls
+            .iter_mut()
+            .find(|w| w.id == wall_id)
+            .ok_or_else(|| format!("no wall with id {wall_id}"))?;
+        if w.motion != WallMotion::Prescribed {
+            return Err(format!(
+                "wall {wall_id} is fixed; only walls with prescribed motion can move"
+            ));
+        }
+        w.velocity = velocity;
+        Ok(())
+    }
+
+    /// Fields of all particles in original order.
+    pub fn fields(&self) -> Fields {
+        let p = &self.particles;
+        let n = p.len();
+        let mut order = vec![0usize; n];
+        for (i, &id) in p.id.iter().enumerate() {
+            order[id as usize] = i;
+        }
+        Fields {
+            position: order.iter().map(|&i| p.position[i]).collect(),
+            velocity: order.iter().map(|&i| p.velocity[i]).collect(),
+            pressure: order.iter().map(|&i| p.pressure[i]).collect(),
+            kind: order.iter().map(|&i| p.kind(i) as u8).collect(),
+            free_surface: order
+                .iter()
+                .map(|&i| i < p.n_fluid && p.free_surface[i])
+                .collect(),
+        }
+    }
+
+    /// Pressure at a point in Pa, by a Shepard average over the fluid and active dummy particles
+    /// within one kernel support (what a sensor of that size reads). `None` when no particle is
+    /// that close (the point is dry).
+    pub fn pressure_at(&self, x: Vector) -> Option<Real> {
+        let p = &self.particles;
+        let s = self.kernel.support();
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, r) in p.position.iter().enumerate() {
+            if i >= p.n_fluid && !self.boundary.active[i - p.n_fluid] {
+                continue;
+            }
+            let d = (r - x).norm();
+            if d < s {
+                let w = self.kernel.w(d);
+                num += w * p.pressure[i];
+                den += w;
+            }
+        }
+        (den > 0.0).then(|| num / den)
+    }
+
+    /// Free-surface elevation at horizontal position `x` (a wave gauge): the highest point of the
+    /// vertical line through `x` where the fluid's kernel sum reaches one half, in m along the
+    /// up direction. `None` when the line is dry.
+    pub fn surface_elevation(&self, x: Real) -> Option<Real> {
+        let p = &self.particles;
+        let s = self.kernel.support();
+        let v = self.params.dx * self.params.dx;
+        let near: Vec<Vector> = p.position[..p.n_fluid]
+            .iter()
+            .filter(|r| (r.x - x).abs() < s)
+            .copied()
+            .collect();
+        let top = near.iter().map(|r| r.y).fold(Real::NEG_INFINITY, Real::max);
+        if !top.is_finite() {
+            return None;
+        }
+        let c = |y: Real| -> Real {
+            near.iter()
+                .map(|r| self.kernel.w((r - Vector::new(x, y)).norm()))
+                .sum::<Real>()
+                * v
+        };
+        let bottom = near.iter().map(|r| r.y).fold(Real::INFINITY, Real::min);
+        let step = 0.05 * self.params.dx;
+        let mut y = top + s;
+        while y > bottom - s {
+            if c(y) >= 0.5 {
+                // Refine between y and y + step by bisection.
+                let (mut a, mut b) = (y, y + step);
+                for _ in 0..30 {
+                    let m = 0.5 * (a + b);
+                    if c(m) >= 0.5 {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                return Some(0.5 * (a + b));
+            }
+            y -= step;
+        }
+        None
+    }
+
+    /// Advances one step with the time-step rule of the parameters.
+    pub fn step(&mut self) -> Result<StepReport, StepError> {
+        let dt = timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default);
+        self.step_with(dt)
+    }
+
+    /// Advances one step of length `dt` (s). On error nothing changes.
+    pub fn step_with(&mut self, dt: Real) -> Result<StepReport, StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::InvalidTimeStep(dt));
+        }
+        let mut particles = self.particles.clone();
+        let mut boundary = self.boundary.clone();
+        let (report, v_max, a_max) = self.advance(&mut particles, &mut boundary, dt)?;
+        self.particles = particles;
+        self.boundary = boundary;
+        self.time += dt;
+        self.steps += 1;
+        self.v_max = v_max;
+        self.a_max = a_max;
+        Ok(StepReport {
+            time: self.time,
+            ..report
+        })
+    }
+
+    /// Steps until the time reaches `t_end` (s), the last step shortened to land on it.
+    pub fn advance_to(&mut self, t_end: Real) -> Result<Vec<StepReport>, StepError> {
+        let mut reports = Vec::new();
+        while self.time < t_end - 1e-12 {
+            let dt = timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default)
+                .min(t_end - self.time);
+            reports.push(self.step_with(dt)?);
+        }
+        Ok(reports)
+    }
+
+    /// Neighbour search, wall activity, kernel sums, correction and free surface of a state.
+    fn snapshot(&self, particles: &Particles, boundary: &mut Boundary) -> Snapshot {
+        let nf = particles.n_fluid;
+        let volume = self.params.dx * self.params.dx;
+        let grid = CellGrid::build(&particles.position, self.kernel.support());
+        boundary.update_activity(
+            &particles.position,
+            nf,
+            &grid,
+            &self.kernel,
+            self.params.dx,
+            self.up,
+            self.params.c_van,
+        );
+        let active = &boundary.active;
+        let pairs = Pairs::build(
+            &particles.position[..nf],
+            &particles.position,
+            &grid,
+            &self.kernel,
+            |i, j| j != i && (j < nf || active[j - nf]),
+        );
+        let kernel_sum = operators::kernel_sums(&pairs, volume, self.kernel.w(0.0));
+        let div_r = operators::position_divergence(&pairs, volume);
+        let (correction, _) =
+            operators::correction_matrices(&pairs, volume, self.params.correction_min_eigenvalue);
+        let free_surface = free_surface::detect(&div_r, self.params.free_surface_threshold);
+        let surface_distance: Vec<Real> = (0..nf)
+            .into_par_iter()
+            .map(|i| {
+                if free_surface[i] {
+                    return 0.0;
+                }
+                pairs
+                    .range(i)
+                    .filter(|&k| (pairs.j[k] as usize) < nf && free_surface[pairs.j[k] as usize])
+                    .map(|k| pairs.r[k])
+                    .fold(Real::INFINITY, Real::min)
+            })
+            .collect();
+        let wall_distance: Vec<Real> = (0..nf)
+            .into_par_iter()
+            .map(|i| {
+                pairs
+                    .range(i)
+                    .filter(|&k| pairs.j[k] as usize >= nf)
+                    .map(|k| {
+                        let d = pairs.j[k] as usize - nf;
+                        (particles.position[i] - boundary.edges[boundary.edge_of[d]])
+                            .dot(&boundary.normal[d])
+                            .max(0.0)
+                    })
+                    .fold(Real::INFINITY, Real::min)
+            })
+            .collect();
+        Snapshot {
+            grid,
+            pairs,
+            kernel_sum,
+            correction,
+            free_surface,
+            surface_distance,
+            wall_distance,
+        }
+    }
+
+    /// One step on the given state; returns the report, the new maximum speed and acceleration.
+    fn advance(
+        &mut self,
+        particles: &mut Particles,
+        boundary: &mut Boundary,
+        dt: Real,
+    ) -> Result<(StepReport, Real, Real), StepError> {
+        let prm = self.params.clone();
+        let time = self.time;
+        let nf = particles.n_fluid;
+        let volume = prm.dx * prm.dx;
+        let h = self.kernel.h();
+        let eta2 = (0.1 * h) * (0.1 * h);
+
+        // 0. Reorder the fluid by cell now and then, for memory locality.
+        if prm.reorder_interval > 0 && self.steps % prm.reorder_interval as u64 == 0 {
+            let grid = CellGrid::build(&particles.position[..nf], self.kernel.support());
+            let perm: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
+            particles.permute_fluid(&perm);
+        }
+
+        // 1-3. Neighbours, wall activity (C_van), kernel correction, free surface.
+        let snap = self.snapshot(particles, boundary);
+        let pairs = &snap.pairs;
+        particles.free_surface = snap.free_surface.clone();
+        let active = boundary.active.clone();
+        let with_dummies = prm.mirror_includes_dummies;
+        let mirror_pairs = Pairs::build(
+            &boundary.mirror,
+            &particles.position,
+            &snap.grid,
+            &self.kernel,
+            |_, j| j < nf || (with_dummies && active[j - nf]),
+        );
+        let edge_pairs = Pairs::build(
+            &boundary.edges,
+            &particles.position,
+            &snap.grid,
+            &self.kernel,
+            |_, j| j < nf,
+        );
+
+        // 4. Wall velocities (Eq. 10-12) from v^n.
+        let v_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &particles.velocity);
+        let v_dummy = boundary.dummy_velocities(&v_mirror);
+        let mut v_n = particles.velocity.clone();
+        v_n[nf..].copy_from_slice(&v_dummy);
+
+        // 5. Predictor (Eq. 5).
+        let v_star_fluid = predictor::predict(
+            pairs,
+            &v_n,
+            prm.nu,
+            self.eddy.as_ref(),
+            prm.gravity,
+            volume,
+            eta2,
+            dt,
+        );
+
+        // 6. Divergence of v*: the dummies carry the fluid's predicted velocity extended from
+        // their mirror points, so the source sees the predicted field itself; the wall condition
+        // on the normal velocity enters through the dummy rows (Eq. 19).
+        let mut v_star = v_star_fluid.clone();
+        v_star.extend(v_dummy.iter());
+        let v_star_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &v_star);
+        v_star[nf..].copy_from_slice(&v_star_mirror);
+        let div_v: Vec<Real> = (0..nf)
+            .into_par_iter()
+            .map(|i| {
+                operators::divergence(pairs, i, &snap.correction[i], volume, &v_star, &v_star[i])
+            })
+            .collect();
+
+        // 7. Edge-point velocities with C_cut (Eq. 14-15).
+        let v_edge = boundary.edge_velocities(
+            &edge_pairs,
+            &v_star,
+            &particles.free_surface,
+            &snap.wall_distance,
+            prm.dx,
+            prm.c_cut_beta,
+            prm.c_cut,
+        );
+
+        // 8. Volume error: kernel sum against its reference, the reference rescaled by how much
+        // of the kernel the free surface cuts off now compared with when it was taken.
+        let volume_error: Vec<Real> = (0..nf)
+            .into_par_iter()
+            .map(|i| {
+                if prm.volume_relaxation == 0.0 || particles.free_surface[i] {
+                    return 0.0;
+                }
+                let cut_now = self.cut.at((snap.surface_distance[i] + 0.5 * prm.dx) / h);
+                let cut_ref = self
+                    .cut
+                    .at((particles.surface_distance_ref[i] + 0.5 * prm.dx) / h);
+                let reference = particles.kernel_sum_ref[i] * cut_now / cut_ref;
+                1.0 - snap.kernel_sum[i] / reference
+            })
+            .collect();
+
+        // 9. PPE (Eq. 16-23): assemble, solve warm-started from p^n.
+        let (weights, _) = boundary.mirror_weights(
+            &mirror_pairs,
+            &particles.position,
+            h,
+            prm.first_order_mirror,
+        );
+        let system = ppe::assemble(
+            nf,
+            &ppe::FluidRowInputs {
+                pairs,
+                correction: &snap.correction,
+                free_surface: &particles.free_surface,
+                div_v: &div_v,
+                volume_error: &volume_error,
+                gamma: prm.volume_relaxation,
+                volume,
+                eta2,
+            },
+            &ppe::DummyRowInputs {
+                boundary,
+                pairs: &mirror_pairs,
+                weights: &weights,
+                edge_velocity: &v_edge,
+            },
+            prm.rho,
+            dt,
+        )
+        .map_err(|reason| StepError::Assembly { time, reason })?;
+        let mut x: Vec<Real> = system
+            .particle_of
+            .iter()
+            .map(|&i| particles.pressure[i as usize])
+            .collect();
+        let info = if system.rhs.is_empty() {
+            crate::linsolve::SolveInfo::default()
+        } else {
+            self.linear
+                .solve(&system.matrix, &system.rhs, &mut x)
+                .map_err(|source| StepError::Ppe { time, source })?
+        };
+        let mut p_new = vec![0.0; particles.len()];
+        for (r, &i) in system.particle_of.iter().enumerate() {
+            p_new[i as usize] = x[r];
+        }
+        debug_assert!(
+            system.row_of.len() == particles.len()
+                && system.row_of.iter().filter(|&&r| r != NO_ROW).count() == x.len()
+        );
+
+        // 10. Corrector (Eq. 7) and positions (Eq. 8).
+        let v_new = corrector::correct(
+            pairs,
+            &snap.correction,
+            &v_star_fluid,
+            &p_new,
+            prm.rho,
+            volume,
+            dt,
+        );
+        let v_old: Vec<Vector> = particles.velocity[..nf].to_vec();
+        corrector::advance_positions(&mut particles.position[..nf], &v_new, &v_old, dt);
+        particles.velocity[..nf].copy_from_slice(&v_new);
+        particles.velocity[nf..].copy_from_slice(&v_dummy);
+        particles.pressure = p_new;
+
+        // 11. Shifting (Eq. 9), tangential only at and just below the free surface.
+        if prm.shift_coefficient > 0.0 {
+            let near: Vec<bool> = snap
+                .surface_distance
+                .iter()
+                .map(|d| d.is_finite())
+                .collect();
+            let dr = shifting::shifts(
+                pairs,
+                &particles.position,
+                &self.kernel,
+                &near,
+                prm.shift_coefficient,
+                prm.shift_max_fraction * prm.dx,
+                volume,
+            );
+            let grad_v: Vec<Matrix> = (0..nf)
+                .into_par_iter()
+                .map(|i| {
+                    operators::gradient_vector(
+                        pairs,
+                        i,
+                        &snap.correction[i],
+                        volume,
+                        &particles.velocity,
+                        &particles.velocity[i],
+                    )
+                })
+                .collect();
+            let (pos, vel) = (&mut particles.position[..nf], &mut particles.velocity[..nf]);
+            if std::env::var("NO_TAYLOR").is_ok() {
+                let z = vec![Matrix::zeros(); nf];
+                shifting::apply(pos, vel, &z, &dr);
+            } else {
+                shifting::apply(pos, vel, &grad_v, &dr);
+            }
+        }
+
+        // 12. Moving walls.
+        boundary.move_walls(&mut particles.position[nf..], dt);
+
+        // Checks: finite values, particles inside the domain.
+        for i in 0..nf {
+            let (r, v) = (particles.position[i], particles.velocity[i]);
+            let id = particles.id[i];
+            if !(v.x.is_finite() && v.y.is_finite()) {
+                return Err(StepError::NonFinite {
+                    what: "velocity",
+                    id,
+                    time,
+                });
+            }
+            if !(r.x.is_finite() && r.y.is_finite()) {
+                return Err(StepError::NonFinite {
+                    what: "position",
+                    id,
+                    time,
+                });
+            }
+            if !particles.pressure[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    what: "pressure",
+                    id,
+                    time,
+                });
+            }
+            let (lo, hi) = self.domain;
+            if r.x < lo.x || r.y < lo.y || r.x > hi.x || r.y > hi.y {
+                return Err(StepError::LeftDomain {
+                    id,
+                    x: r.x,
+                    y: r.y,
+                    time,
+                });
+            }
+        }
+        let v_max = particles.velocity[..nf]
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, Real::max);
+        let a_max = (0..nf)
+            .map(|i| ((v_new[i] - v_old[i]) / dt).norm())
+            .fold(0.0, Real::max);
+        let report = StepReport {
+            time: time + dt,
+            dt,
+            ppe_iterations: info.iterations,
+            ppe_residual: info.residual,
+            ppe_unknowns: x.len(),
+            n_fluid: nf,
+            n_free_surface: particles.free_surface.iter().filter(|&&f| f).count(),
+            n_active_dummies: boundary.active.iter().filter(|&&a| a).count(),
+            max_speed: v_max,
+        };
+        Ok((report, v_max, a_max))
+    }
+}
