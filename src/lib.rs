@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod corrector;
+pub mod ffi;
 pub mod free_surface;
 pub mod geometry;
 pub mod kernel;

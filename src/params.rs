@@ -50,7 +50,9 @@ pub struct Parameters {
     /// Free-surface threshold on the divergence of position (2 inside a full 2D support).
     /// Default 1.5.
     pub free_surface_threshold: Real,
-    /// Shifting coefficient `C_shift` of Eq. 9 (<= 0.5). Default 0.1; 0 disables shifting.
+    /// Shifting coefficient `C_shift` of Eq. 9 (<= 0.5). Default 0.02; 0 disables shifting.
+    /// Still water at dx = 0.01 m holds still with 0.02 and drifts into an instability with 0.1
+    /// (the shift does not depend on the velocity, so it acts on water at rest too).
     pub shift_coefficient: Real,
     /// Largest shift per step, as a fraction of `dx`. Default 0.05.
     pub shift_max_fraction: Real,
@@ -69,9 +71,22 @@ pub struct Parameters {
     /// rows into a nearly singular block whose pressures blow up; first-order weights over the
     /// fluid alone reproduce the hydrostatic pressure exactly and keep every dummy row bounded.
     pub mirror_includes_dummies: bool,
+    /// Clip negative pressures of the solution to zero. Default true. Water at a free surface
+    /// cannot hold tension; negative solutions appear where a surge front spreads and, left in,
+    /// pull its particles into clusters.
+    pub clamp_negative_pressure: bool,
+    /// Wall guard: a fluid particle closer than `0.4 dx` to a wall that still moves into it loses
+    /// that normal velocity after the corrector (counted in the step report). Default true.
+    pub wall_guard: bool,
     /// Relaxation coefficient `gamma` of the volume-error source `gamma rho (1 - C/C_ref) / dt^2`
     /// in the PPE. Default 0.05; 0 gives the paper's pure divergence source.
     pub volume_relaxation: Real,
+    /// Largest volume error `|1 - C/C_ref|` the source acts on; larger errors are clipped to it.
+    /// Default 0.002. The term exists to stop the slow volume drift of a projection scheme
+    /// (errors of order 1e-4 in still water); where the kernel sum is far from its reference (a
+    /// thin, spreading surge front, spray) the reference itself is unreliable, and an unclipped
+    /// term turns it into suction of thousands of pascals.
+    pub volume_error_limit: Real,
     /// Relative residual tolerance of the PPE solve. Default 1e-8.
     pub ppe_tolerance: Real,
     /// Iteration limit of the PPE solve. Default 2000.
@@ -99,14 +114,17 @@ impl Default for Parameters {
                 dt_max: None,
             },
             free_surface_threshold: 1.5,
-            shift_coefficient: 0.1,
+            shift_coefficient: 0.02,
             shift_max_fraction: 0.05,
             c_cut_beta: 0.1,
             c_cut: true,
             c_van: true,
             first_order_mirror: true,
             mirror_includes_dummies: false,
+            wall_guard: true,
+            clamp_negative_pressure: true,
             volume_relaxation: 0.05,
+            volume_error_limit: 0.002,
             ppe_tolerance: 1e-8,
             ppe_max_iterations: 2000,
             ppe_preconditioner: PpePreconditioner::Ilu0,
@@ -216,6 +234,7 @@ impl Parameters {
                 "must lie in [0, 1]",
             ));
         }
+        pos("volume_error_limit", self.volume_error_limit)?;
         if !(self.ppe_tolerance.is_finite() && self.ppe_tolerance > 0.0 && self.ppe_tolerance < 1.0)
         {
             return Err(bad(

@@ -103,6 +103,8 @@ pub struct StepReport {
     pub n_active_dummies: usize,
     /// Largest fluid speed after the step, in m/s.
     pub max_speed: Real,
+    /// Fluid particles whose velocity into a wall the wall guard removed this step.
+    pub n_wall_guarded: usize,
 }
 
 /// Fields of the fluid and dummy particles, in original order (by id).
@@ -553,7 +555,6 @@ impl Solver {
             eta2,
             dt,
         );
-
         // 6. Divergence of v*: the dummies carry the fluid's predicted velocity extended from
         // their mirror points, so the source sees the predicted field itself; the wall condition
         // on the normal velocity enters through the dummy rows (Eq. 19).
@@ -578,7 +579,6 @@ impl Solver {
             prm.c_cut_beta,
             prm.c_cut,
         );
-
         // 8. Volume error: kernel sum against its reference, the reference rescaled by how much
         // of the kernel the free surface cuts off now compared with when it was taken.
         let volume_error: Vec<Real> = (0..nf)
@@ -592,7 +592,8 @@ impl Solver {
                     .cut
                     .at((particles.surface_distance_ref[i] + 0.5 * prm.dx) / h);
                 let reference = particles.kernel_sum_ref[i] * cut_now / cut_ref;
-                1.0 - snap.kernel_sum[i] / reference
+                (1.0 - snap.kernel_sum[i] / reference)
+                    .clamp(-prm.volume_error_limit, prm.volume_error_limit)
             })
             .collect();
 
@@ -639,7 +640,11 @@ impl Solver {
         };
         let mut p_new = vec![0.0; particles.len()];
         for (r, &i) in system.particle_of.iter().enumerate() {
-            p_new[i as usize] = x[r];
+            p_new[i as usize] = if prm.clamp_negative_pressure {
+                x[r].max(0.0)
+            } else {
+                x[r]
+            };
         }
         debug_assert!(
             system.row_of.len() == particles.len()
@@ -661,6 +666,50 @@ impl Solver {
         particles.velocity[..nf].copy_from_slice(&v_new);
         particles.velocity[nf..].copy_from_slice(&v_dummy);
         particles.pressure = p_new;
+
+        // 10b. Wall guard: a fluid particle closer to a wall than 0.4 dx (a particle at rest sits at
+        // dx / 2, so a guard at exactly dx / 2 would act on still water) and still
+        // moving into it loses that normal velocity (an inelastic contact), the safeguard that
+        // keeps under-resolved thin layers (a surge front one particle thick) out of the wall.
+        let mut guarded = 0usize;
+        if prm.wall_guard {
+            let limit = 0.4 * prm.dx;
+            let corrections: Vec<Option<Vector>> = (0..nf)
+                .into_par_iter()
+                .map(|i| {
+                    let r = particles.position[i];
+                    let mut best: Option<(Real, usize)> = None;
+                    for k in pairs.range(i) {
+                        let j = pairs.j[k] as usize;
+                        if j < nf {
+                            continue;
+                        }
+                        let d = j - nf;
+                        let s = (r - boundary.edges[boundary.edge_of[d]]).dot(&boundary.normal[d]);
+                        if best.is_none_or(|(b, _)| s < b) {
+                            best = Some((s, d));
+                        }
+                    }
+                    let (s, d) = best?;
+                    if s >= limit {
+                        return None;
+                    }
+                    let n = boundary.normal[d];
+                    let rel = (particles.velocity[i] - boundary.wall_velocity(d)).dot(&n);
+                    let mut v = particles.velocity[i];
+                    if rel < 0.0 {
+                        v -= n * rel;
+                    }
+                    (rel < 0.0).then_some(v)
+                })
+                .collect();
+            for (i, c) in corrections.into_iter().enumerate() {
+                if let Some(v) = c {
+                    particles.velocity[i] = v;
+                    guarded += 1;
+                }
+            }
+        }
 
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface.
         if prm.shift_coefficient > 0.0 {
@@ -692,12 +741,7 @@ impl Solver {
                 })
                 .collect();
             let (pos, vel) = (&mut particles.position[..nf], &mut particles.velocity[..nf]);
-            if std::env::var("NO_TAYLOR").is_ok() {
-                let z = vec![Matrix::zeros(); nf];
-                shifting::apply(pos, vel, &z, &dr);
-            } else {
-                shifting::apply(pos, vel, &grad_v, &dr);
-            }
+            shifting::apply(pos, vel, &grad_v, &dr);
         }
 
         // 12. Moving walls.
@@ -755,6 +799,7 @@ impl Solver {
             n_free_surface: particles.free_surface.iter().filter(|&&f| f).count(),
             n_active_dummies: boundary.active.iter().filter(|&&a| a).count(),
             max_speed: v_max,
+            n_wall_guarded: guarded,
         };
         Ok((report, v_max, a_max))
     }

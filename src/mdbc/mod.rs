@@ -56,6 +56,45 @@ pub const HORIZONTAL_WALL_COS: Real = std::f64::consts::FRAC_1_SQRT_2;
 /// Largest sum of absolute mirror weights accepted from the first-order extrapolation.
 pub const MAX_LEBESGUE: Real = 2.0;
 
+/// First-order consistent (moving least squares on `[1, x, y]`) extrapolation weights at point
+/// `x` over the pairs in `range`: `sum_j w_j f_j` reproduces any linear `f` exactly. `None`
+/// when the moment matrix is ill-conditioned or the point lies so far outside the hull of its
+/// neighbours that the weights' Lebesgue constant `sum |w_j|` exceeds [`MAX_LEBESGUE`] (next to
+/// a dry stretch of wall, at the tip of a surge front); callers then use Shepard weights, whose
+/// constant is 1.
+pub fn first_order_weights(
+    pairs: &Pairs,
+    range: std::ops::Range<usize>,
+    positions: &[Vector],
+    x: Vector,
+    h: Real,
+) -> Option<Vec<Real>> {
+    let sum: Real = range.clone().map(|p| pairs.w[p]).sum();
+    if !(sum > 0.0) {
+        return None;
+    }
+    let mut mom = Matrix3::zeros();
+    for p in range.clone() {
+        let d = (positions[pairs.j[p] as usize] - x) / h;
+        let b = Vector3::new(1.0, d.x, d.y);
+        mom += b * b.transpose() * (pairs.w[p] / sum);
+    }
+    let eig = mom.symmetric_eigenvalues();
+    if !(eig.min() > 1e-3 * eig.max()) {
+        return None;
+    }
+    let inv = mom.try_inverse()?;
+    let beta = inv.column(0).into_owned();
+    let w: Vec<Real> = range
+        .map(|p| {
+            let d = (positions[pairs.j[p] as usize] - x) / h;
+            (pairs.w[p] / sum) * (beta[0] + beta[1] * d.x + beta[2] * d.y)
+        })
+        .collect();
+    let lebesgue: Real = w.iter().map(|x| x.abs()).sum();
+    (lebesgue <= MAX_LEBESGUE).then_some(w)
+}
+
 impl Boundary {
     /// Builds the wall data from generated particles; `up` is the unit vector against gravity.
     pub fn new(generated: &GeneratedParticles, walls: &[Wall], up: Vector) -> Self {
@@ -206,6 +245,7 @@ impl Boundary {
     /// free-surface particles (1 for the others), `d_w` the particle's distance to the nearest
     /// wall. The normalisation leaves C_cut out on purpose: otherwise it would cancel for a lone
     /// particle, which is the case it exists for.
+
     #[allow(clippy::too_many_arguments)]
     pub fn edge_velocities(
         &self,
@@ -220,16 +260,18 @@ impl Boundary {
         (0..self.edges.len())
             .into_par_iter()
             .map(|e| {
+                let c_of = |j: usize| {
+                    if c_cut && free_surface[j] {
+                        ((0.5 * dx - wall_distance[j]) / (beta * dx)).min(0.0).exp()
+                    } else {
+                        1.0
+                    }
+                };
                 let (mut num, mut den) = (Vector::zeros(), 0.0);
                 for p in pairs.range(e) {
                     let j = pairs.j[p] as usize;
                     let w = pairs.w[p];
-                    let c = if c_cut && free_surface[j] {
-                        ((0.5 * dx - wall_distance[j]) / (beta * dx)).exp()
-                    } else {
-                        1.0
-                    };
-                    num += v[j] * (w * c);
+                    num += v[j] * (w * c_of(j));
                     den += w;
                 }
                 if den > 0.0 {
@@ -268,38 +310,10 @@ impl Boundary {
                 if !first_order {
                     return (shepard(), false);
                 }
-                let m = self.mirror[k];
-                let mut mom = Matrix3::zeros();
-                for p in range.clone() {
-                    let d = (positions[pairs.j[p] as usize] - m) / h;
-                    let b = Vector3::new(1.0, d.x, d.y);
-                    mom += b * b.transpose() * (pairs.w[p] / sum);
+                match first_order_weights(pairs, range.clone(), positions, self.mirror[k], h) {
+                    Some(w) => (w, false),
+                    None => (shepard(), true),
                 }
-                let eig = mom.symmetric_eigenvalues();
-                let (lmin, lmax) = (eig.min(), eig.max());
-                if !(lmin > 1e-3 * lmax) {
-                    return (shepard(), true);
-                }
-                let Some(inv) = mom.try_inverse() else {
-                    return (shepard(), true);
-                };
-                let beta = inv.column(0).into_owned();
-                let w: Vec<Real> = range
-                    .clone()
-                    .map(|p| {
-                        let d = (positions[pairs.j[p] as usize] - m) / h;
-                        (pairs.w[p] / sum) * (beta[0] + beta[1] * d.x + beta[2] * d.y)
-                    })
-                    .collect();
-                // A mirror point outside the hull of its neighbours (next to a dry stretch of
-                // wall, at the tip of a surge front) extrapolates: its weights grow large and of
-                // both signs. Past a Lebesgue constant of MAX_LEBESGUE use the bounded Shepard
-                // weights (whose constant is 1).
-                let lebesgue: Real = w.iter().map(|x| x.abs()).sum();
-                if !(lebesgue <= MAX_LEBESGUE) {
-                    return (shepard(), true);
-                }
-                (w, false)
             })
             .collect();
         let fallbacks = per.iter().filter(|x| x.1).count();

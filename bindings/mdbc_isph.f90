@@ -1,0 +1,730 @@
+!> Fortran interface to mdbc_isph, an incompressible SPH solver with mDBC walls.
+!>
+!> Two layers: private bind(c) interfaces to the C functions of include/mdbc_isph.h, and the
+!> public derived types mdbc_geometry and mdbc_solver whose type-bound procedures call them.
+!> Point arrays are points(2, n): column k holds x and y of point k, which is the interleaved
+!> x0, y0, x1, y1, ... layout of the C interface.
+!> Every procedure that can fail takes optional stat and errmsg arguments: with stat present,
+!> the status (MDBC_STATUS_OK = 0 on success) is returned in it and errmsg receives the
+!> library's message; with stat absent, a failure stops the program with that message.
+!> A handle must not be copied by assignment; it is freed by destroy or by finalization.
+module mdbc_isph
+  use, intrinsic :: iso_c_binding, only: c_ptr, c_null_ptr, c_associated, c_loc, c_sizeof, &
+    c_double, c_int32_t, c_int64_t, c_size_t, c_char, c_null_char, c_f_pointer
+  use, intrinsic :: iso_fortran_env, only: error_unit
+  implicit none
+  private
+
+  public :: mdbc_params_t, mdbc_step_report_t, mdbc_geometry, mdbc_solver
+  public :: mdbc_default_params, mdbc_version, mdbc_status_name, mdbc_last_error
+
+  !> Status codes (the numbers of MdbcStatus in the C header).
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_OK = 0
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_NULL_POINTER = 1
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_INVALID_ARGUMENT = 2
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_BUFFER_TOO_SMALL = 3
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_GEOMETRY_ERROR = 4
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_PPE_NOT_CONVERGED = 5
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_NON_FINITE = 6
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_LEFT_DOMAIN = 7
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_PANIC = 8
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_INVALID_PARAMETER = 9
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_NO_FLUID = 10
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_PPE_ASSEMBLY = 11
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_UNKNOWN_WALL = 12
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_WALL_NOT_MOVABLE = 13
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_DRY = 14
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_IO_ERROR = 15
+
+  !> Arguments of add_wall and fields of mdbc_params_t.
+  integer(c_int32_t), parameter, public :: MDBC_FLUID_SIDE_LEFT = 0
+  integer(c_int32_t), parameter, public :: MDBC_FLUID_SIDE_RIGHT = 1
+  integer(c_int32_t), parameter, public :: MDBC_WALL_CONDITION_NO_SLIP = 0
+  integer(c_int32_t), parameter, public :: MDBC_WALL_CONDITION_FREE_SLIP = 1
+  integer(c_int32_t), parameter, public :: MDBC_WALL_MOTION_FIXED = 0
+  integer(c_int32_t), parameter, public :: MDBC_WALL_MOTION_PRESCRIBED = 1
+  integer(c_int32_t), parameter, public :: MDBC_TIME_STEPPING_ADAPTIVE = 0
+  integer(c_int32_t), parameter, public :: MDBC_TIME_STEPPING_FIXED = 1
+  integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_JACOBI = 0
+  integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_ILU0 = 1
+
+  !> Every tunable of the solver (MdbcParams; the header documents each field and its default).
+  !> Get the defaults from mdbc_default_params(), then change fields.
+  type, bind(c) :: mdbc_params_t
+    real(c_double) :: dx
+    real(c_double) :: h_over_dx
+    integer(c_int32_t) :: n_layers
+    real(c_double) :: rho
+    real(c_double) :: nu
+    real(c_double) :: gravity_x
+    real(c_double) :: gravity_y
+    integer(c_int32_t) :: time_stepping
+    real(c_double) :: fixed_dt
+    real(c_double) :: cfl
+    real(c_double) :: dt_max
+    real(c_double) :: free_surface_threshold
+    real(c_double) :: shift_coefficient
+    real(c_double) :: shift_max_fraction
+    real(c_double) :: c_cut_beta
+    integer(c_int32_t) :: c_cut
+    integer(c_int32_t) :: c_van
+    integer(c_int32_t) :: first_order_mirror
+    integer(c_int32_t) :: mirror_includes_dummies
+    real(c_double) :: volume_relaxation
+    real(c_double) :: ppe_tolerance
+    integer(c_int32_t) :: ppe_max_iterations
+    integer(c_int32_t) :: ppe_preconditioner
+    integer(c_int32_t) :: reorder_interval
+    real(c_double) :: correction_min_eigenvalue
+    integer(c_int32_t) :: wall_guard
+    real(c_double) :: volume_error_limit
+    integer(c_int32_t) :: clamp_negative_pressure
+  end type mdbc_params_t
+
+  !> What one step did (MdbcStepReport).
+  type, bind(c) :: mdbc_step_report_t
+    real(c_double) :: time
+    real(c_double) :: dt
+    integer(c_int64_t) :: ppe_iterations
+    real(c_double) :: ppe_residual
+    integer(c_int64_t) :: ppe_unknowns
+    integer(c_int64_t) :: n_fluid
+    integer(c_int64_t) :: n_free_surface
+    integer(c_int64_t) :: n_active_dummies
+    real(c_double) :: max_speed
+    integer(c_int64_t) :: n_wall_guarded
+  end type mdbc_step_report_t
+
+  !> A geometry under construction: walls, fluid regions, explicit particles.
+  type :: mdbc_geometry
+    private
+    type(c_ptr) :: ptr = c_null_ptr
+  contains
+    procedure :: create => geometry_create
+    procedure :: add_wall => geometry_add_wall
+    procedure :: add_fluid_rectangle => geometry_add_fluid_rectangle
+    procedure :: add_fluid_polygon => geometry_add_fluid_polygon
+    procedure :: add_fluid_particles => geometry_add_fluid_particles
+    procedure :: add_dummy_particles => geometry_add_dummy_particles
+    procedure :: destroy => geometry_destroy
+    final :: geometry_final
+  end type mdbc_geometry
+
+  !> A solver built from parameters and a geometry.
+  type :: mdbc_solver
+    private
+    type(c_ptr) :: ptr = c_null_ptr
+  contains
+    procedure :: create => solver_create
+    procedure :: step => solver_step
+    procedure :: step_with => solver_step_with
+    procedure :: advance_to => solver_advance_to
+    procedure :: time => solver_time
+    procedure :: steps => solver_steps
+    procedure :: particle_counts => solver_particle_counts
+    procedure :: get_fields => solver_get_fields
+    procedure :: pressure_at => solver_pressure_at
+    procedure :: surface_elevation => solver_surface_elevation
+    procedure :: set_wall_velocity => solver_set_wall_velocity
+    procedure :: wall_force => solver_wall_force
+    procedure :: write_vtk => solver_write_vtk
+    procedure :: destroy => solver_destroy
+    final :: solver_final
+  end type mdbc_solver
+
+  interface
+    integer(c_int32_t) function c_version(major, minor, patch) bind(c, name="mdbc_version")
+      import :: c_int32_t
+      integer(c_int32_t), intent(out) :: major, minor, patch
+    end function c_version
+
+    type(c_ptr) function c_version_string() bind(c, name="mdbc_version_string")
+      import :: c_ptr
+    end function c_version_string
+
+    type(c_ptr) function c_status_name(status) bind(c, name="mdbc_status_name")
+      import :: c_ptr, c_int32_t
+      integer(c_int32_t), value, intent(in) :: status
+    end function c_status_name
+
+    integer(c_int32_t) function c_last_error_message(buf, capacity, len) &
+        bind(c, name="mdbc_last_error_message")
+      import :: c_ptr, c_int32_t, c_size_t
+      type(c_ptr), value, intent(in) :: buf
+      integer(c_size_t), value, intent(in) :: capacity
+      integer(c_size_t), intent(out) :: len
+    end function c_last_error_message
+
+    pure integer(c_size_t) function c_params_size() bind(c, name="mdbc_params_size")
+      import :: c_size_t
+    end function c_params_size
+
+    pure integer(c_size_t) function c_step_report_size() bind(c, name="mdbc_step_report_size")
+      import :: c_size_t
+    end function c_step_report_size
+
+    integer(c_int32_t) function c_params_init(params) bind(c, name="mdbc_params_init")
+      import :: c_int32_t, mdbc_params_t
+      type(mdbc_params_t), intent(out) :: params
+    end function c_params_init
+
+    integer(c_int32_t) function c_geometry_new(geometry) bind(c, name="mdbc_geometry_new")
+      import :: c_ptr, c_int32_t
+      type(c_ptr), intent(out) :: geometry
+    end function c_geometry_new
+
+    subroutine c_geometry_free(geometry) bind(c, name="mdbc_geometry_free")
+      import :: c_ptr
+      type(c_ptr), value, intent(in) :: geometry
+    end subroutine c_geometry_free
+
+    integer(c_int32_t) function c_geometry_add_wall(geometry, points_xy, n_points, closed, &
+        fluid_side, condition, motion, id) bind(c, name="mdbc_geometry_add_wall")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: geometry
+      real(c_double), intent(in) :: points_xy(*)
+      integer(c_size_t), value, intent(in) :: n_points
+      integer(c_int32_t), value, intent(in) :: closed, fluid_side, condition, motion, id
+    end function c_geometry_add_wall
+
+    integer(c_int32_t) function c_geometry_add_fluid_rectangle(geometry, x_min, y_min, &
+        x_max, y_max) bind(c, name="mdbc_geometry_add_fluid_rectangle")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: geometry
+      real(c_double), value, intent(in) :: x_min, y_min, x_max, y_max
+    end function c_geometry_add_fluid_rectangle
+
+    integer(c_int32_t) function c_geometry_add_fluid_polygon(geometry, points_xy, n_points) &
+        bind(c, name="mdbc_geometry_add_fluid_polygon")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: geometry
+      real(c_double), intent(in) :: points_xy(*)
+      integer(c_size_t), value, intent(in) :: n_points
+    end function c_geometry_add_fluid_polygon
+
+    integer(c_int32_t) function c_geometry_add_fluid_particles(geometry, positions_xy, n) &
+        bind(c, name="mdbc_geometry_add_fluid_particles")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: geometry
+      real(c_double), intent(in) :: positions_xy(*)
+      integer(c_size_t), value, intent(in) :: n
+    end function c_geometry_add_fluid_particles
+
+    integer(c_int32_t) function c_geometry_add_dummy_particles(geometry, positions_xy, &
+        normals_xy, distances, n, wall_id) bind(c, name="mdbc_geometry_add_dummy_particles")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: geometry
+      real(c_double), intent(in) :: positions_xy(*), normals_xy(*), distances(*)
+      integer(c_size_t), value, intent(in) :: n
+      integer(c_int32_t), value, intent(in) :: wall_id
+    end function c_geometry_add_dummy_particles
+
+    integer(c_int32_t) function c_geometry_last_error(geometry, buf, capacity, len) &
+        bind(c, name="mdbc_geometry_last_error")
+      import :: c_ptr, c_int32_t, c_size_t
+      type(c_ptr), value, intent(in) :: geometry, buf
+      integer(c_size_t), value, intent(in) :: capacity
+      integer(c_size_t), intent(out) :: len
+    end function c_geometry_last_error
+
+    integer(c_int32_t) function c_solver_new(params, geometry, solver) &
+        bind(c, name="mdbc_solver_new")
+      import :: c_ptr, c_int32_t, mdbc_params_t
+      type(mdbc_params_t), intent(in) :: params
+      type(c_ptr), value, intent(in) :: geometry
+      type(c_ptr), intent(out) :: solver
+    end function c_solver_new
+
+    subroutine c_solver_free(solver) bind(c, name="mdbc_solver_free")
+      import :: c_ptr
+      type(c_ptr), value, intent(in) :: solver
+    end subroutine c_solver_free
+
+    integer(c_int32_t) function c_solver_last_error(solver, buf, capacity, len) &
+        bind(c, name="mdbc_solver_last_error")
+      import :: c_ptr, c_int32_t, c_size_t
+      type(c_ptr), value, intent(in) :: solver, buf
+      integer(c_size_t), value, intent(in) :: capacity
+      integer(c_size_t), intent(out) :: len
+    end function c_solver_last_error
+
+    integer(c_int32_t) function c_solver_step(solver, report) bind(c, name="mdbc_solver_step")
+      import :: c_ptr, c_int32_t, mdbc_step_report_t
+      type(c_ptr), value, intent(in) :: solver
+      type(mdbc_step_report_t), intent(out) :: report
+    end function c_solver_step
+
+    integer(c_int32_t) function c_solver_step_with(solver, dt, report) &
+        bind(c, name="mdbc_solver_step_with")
+      import :: c_ptr, c_int32_t, c_double, mdbc_step_report_t
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), value, intent(in) :: dt
+      type(mdbc_step_report_t), intent(out) :: report
+    end function c_solver_step_with
+
+    integer(c_int32_t) function c_solver_advance_to(solver, t_end, report, steps) &
+        bind(c, name="mdbc_solver_advance_to")
+      import :: c_ptr, c_int32_t, c_int64_t, c_double, mdbc_step_report_t
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), value, intent(in) :: t_end
+      type(mdbc_step_report_t), intent(out) :: report
+      integer(c_int64_t), intent(out) :: steps
+    end function c_solver_advance_to
+
+    integer(c_int32_t) function c_solver_time(solver, time) bind(c, name="mdbc_solver_time")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), intent(out) :: time
+    end function c_solver_time
+
+    integer(c_int32_t) function c_solver_steps(solver, steps) bind(c, name="mdbc_solver_steps")
+      import :: c_ptr, c_int32_t, c_int64_t
+      type(c_ptr), value, intent(in) :: solver
+      integer(c_int64_t), intent(out) :: steps
+    end function c_solver_steps
+
+    integer(c_int32_t) function c_solver_particle_counts(solver, n_fluid, n_dummy) &
+        bind(c, name="mdbc_solver_particle_counts")
+      import :: c_ptr, c_int32_t, c_size_t
+      type(c_ptr), value, intent(in) :: solver
+      integer(c_size_t), intent(out) :: n_fluid, n_dummy
+    end function c_solver_particle_counts
+
+    integer(c_int32_t) function c_solver_get_fields(solver, positions_xy, velocities_xy, &
+        pressure, kind, free_surface, capacity, n) bind(c, name="mdbc_solver_get_fields")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), intent(inout) :: positions_xy(*), velocities_xy(*), pressure(*)
+      integer(c_int32_t), intent(inout) :: kind(*), free_surface(*)
+      integer(c_size_t), value, intent(in) :: capacity
+      integer(c_size_t), intent(out) :: n
+    end function c_solver_get_fields
+
+    integer(c_int32_t) function c_solver_pressure_at(solver, x, y, pressure) &
+        bind(c, name="mdbc_solver_pressure_at")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), value, intent(in) :: x, y
+      real(c_double), intent(out) :: pressure
+    end function c_solver_pressure_at
+
+    integer(c_int32_t) function c_solver_surface_elevation(solver, x, elevation) &
+        bind(c, name="mdbc_solver_surface_elevation")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), value, intent(in) :: x
+      real(c_double), intent(out) :: elevation
+    end function c_solver_surface_elevation
+
+    integer(c_int32_t) function c_solver_set_wall_velocity(solver, wall_id, vx, vy) &
+        bind(c, name="mdbc_solver_set_wall_velocity")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      integer(c_int32_t), value, intent(in) :: wall_id
+      real(c_double), value, intent(in) :: vx, vy
+    end function c_solver_set_wall_velocity
+
+    integer(c_int32_t) function c_solver_wall_force(solver, wall_id, fx, fy) &
+        bind(c, name="mdbc_solver_wall_force")
+      import :: c_ptr, c_int32_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      integer(c_int32_t), value, intent(in) :: wall_id
+      real(c_double), intent(out) :: fx, fy
+    end function c_solver_wall_force
+
+    integer(c_int32_t) function c_solver_write_vtk(solver, path) &
+        bind(c, name="mdbc_solver_write_vtk")
+      import :: c_ptr, c_int32_t, c_char
+      type(c_ptr), value, intent(in) :: solver
+      character(kind=c_char), intent(in) :: path(*)
+    end function c_solver_write_vtk
+
+    integer(c_size_t) function c_strlen(s) bind(c, name="strlen")
+      import :: c_ptr, c_size_t
+      type(c_ptr), value, intent(in) :: s
+    end function c_strlen
+  end interface
+
+contains
+
+  !> Copies a NUL-terminated C string that the library owns into a Fortran string.
+  function c_f_string(p) result(s)
+    type(c_ptr), intent(in) :: p
+    character(len=:), allocatable :: s
+    character(kind=c_char), pointer :: chars(:)
+    integer :: n, i
+    if (.not. c_associated(p)) then
+      s = ''
+      return
+    end if
+    n = int(c_strlen(p))
+    call c_f_pointer(p, chars, [n])
+    allocate (character(len=n) :: s)
+    do i = 1, n
+      s(i:i) = chars(i)
+    end do
+  end function c_f_string
+
+  !> The message of the most recent failed call on this thread (empty when none failed).
+  function mdbc_last_error() result(msg)
+    character(len=:), allocatable :: msg
+    character(kind=c_char), allocatable, target :: buf(:)
+    integer(c_size_t) :: n, again
+    integer(c_int32_t) :: status
+    integer :: i
+    status = c_last_error_message(c_null_ptr, 0_c_size_t, n)
+    allocate (buf(n + 1))
+    status = c_last_error_message(c_loc(buf), n + 1, again)
+    allocate (character(len=int(min(n, again))) :: msg)
+    do i = 1, len(msg)
+      msg(i:i) = buf(i)
+    end do
+  end function mdbc_last_error
+
+  !> The name of a status code, such as 'MDBC_STATUS_OK'.
+  function mdbc_status_name(status) result(name)
+    integer(c_int32_t), intent(in) :: status
+    character(len=:), allocatable :: name
+    name = c_f_string(c_status_name(status))
+  end function mdbc_status_name
+
+  !> The library's version as major, minor, patch and string.
+  subroutine mdbc_version(major, minor, patch, text)
+    integer, intent(out) :: major, minor, patch
+    character(len=:), allocatable, intent(out), optional :: text
+    integer(c_int32_t) :: a, b, c, status
+    status = c_version(a, b, c)
+    major = int(a)
+    minor = int(b)
+    patch = int(c)
+    if (present(text)) text = c_f_string(c_version_string())
+  end subroutine mdbc_version
+
+  !> Reports the status of a library call: into stat and errmsg (with the library's message)
+  !> when stat is present, else stops on a failure.
+  subroutine report(status, what, stat, errmsg)
+    integer(c_int32_t), intent(in) :: status
+    character(len=*), intent(in) :: what
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (status == MDBC_STATUS_OK) then
+      call deliver(status, '', stat, errmsg)
+    else
+      call deliver(status, what//': '//mdbc_status_name(status)//': '//mdbc_last_error(), &
+        stat, errmsg)
+    end if
+  end subroutine report
+
+  !> Reports a failure found in this module, with its own message.
+  subroutine fail(status, msg, stat, errmsg)
+    integer(c_int32_t), intent(in) :: status
+    character(len=*), intent(in) :: msg
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call deliver(status, msg//': '//mdbc_status_name(status), stat, errmsg)
+  end subroutine fail
+
+  subroutine deliver(status, msg, stat, errmsg)
+    integer(c_int32_t), intent(in) :: status
+    character(len=*), intent(in) :: msg
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (present(errmsg)) errmsg = msg
+    if (present(stat)) then
+      stat = int(status)
+    else if (status /= MDBC_STATUS_OK) then
+      write (error_unit, '(a)') msg
+      error stop 1
+    end if
+  end subroutine deliver
+
+  !> The documented defaults of every parameter.
+  function mdbc_default_params() result(params)
+    type(mdbc_params_t) :: params
+    integer(c_int32_t) :: status
+    status = c_params_init(params)
+    if (status /= MDBC_STATUS_OK) then
+      write (error_unit, '(a)') 'mdbc_params_init: '//mdbc_last_error()
+      error stop 1
+    end if
+  end function mdbc_default_params
+
+  !> Creates an empty geometry (freeing one held before).
+  subroutine geometry_create(self, stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call self%destroy()
+    call report(c_geometry_new(self%ptr), 'mdbc_geometry_new', stat, errmsg)
+  end subroutine geometry_create
+
+  !> Adds a wall: points(2, n) in m, closed, fluid side, condition and motion constants, id.
+  subroutine geometry_add_wall(self, points, closed, fluid_side, condition, motion, id, &
+      stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    real(c_double), intent(in) :: points(:, :)
+    logical, intent(in) :: closed
+    integer(c_int32_t), intent(in) :: fluid_side, condition, motion, id
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    integer(c_int32_t) :: c_closed
+    c_closed = merge(1_c_int32_t, 0_c_int32_t, closed)
+    if (size(points, 1) /= 2) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, 'add_wall: points must have shape (2, n)', &
+        stat, errmsg)
+      return
+    end if
+    call report(c_geometry_add_wall(self%ptr, points, size(points, 2, kind=c_size_t), c_closed, &
+      fluid_side, condition, motion, id), 'add_wall', stat, errmsg)
+  end subroutine geometry_add_wall
+
+  !> Adds an axis-aligned rectangle of fluid, in m.
+  subroutine geometry_add_fluid_rectangle(self, x_min, y_min, x_max, y_max, stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    real(c_double), intent(in) :: x_min, y_min, x_max, y_max
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_geometry_add_fluid_rectangle(self%ptr, x_min, y_min, x_max, y_max), &
+      'add_fluid_rectangle', stat, errmsg)
+  end subroutine geometry_add_fluid_rectangle
+
+  !> Adds a simple polygon of fluid, points(2, n) in m.
+  subroutine geometry_add_fluid_polygon(self, points, stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    real(c_double), intent(in) :: points(:, :)
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (size(points, 1) /= 2) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, 'add_fluid_polygon: points must have shape (2, n)', &
+        stat, errmsg)
+      return
+    end if
+    call report(c_geometry_add_fluid_polygon(self%ptr, points, size(points, 2, kind=c_size_t)), &
+      'add_fluid_polygon', stat, errmsg)
+  end subroutine geometry_add_fluid_polygon
+
+  !> Adds fluid particles at positions(2, n), in m.
+  subroutine geometry_add_fluid_particles(self, positions, stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    real(c_double), intent(in) :: positions(:, :)
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (size(positions, 1) /= 2) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, 'add_fluid_particles: positions must have shape (2, n)', &
+        stat, errmsg)
+      return
+    end if
+    call report(c_geometry_add_fluid_particles(self%ptr, positions, &
+      size(positions, 2, kind=c_size_t)), 'add_fluid_particles', stat, errmsg)
+  end subroutine geometry_add_fluid_particles
+
+  !> Adds dummy particles of wall wall_id: positions(2, n), unit normals(2, n) towards the
+  !> fluid and distances(n) to the wall, in m.
+  subroutine geometry_add_dummy_particles(self, positions, normals, distances, wall_id, &
+      stat, errmsg)
+    class(mdbc_geometry), intent(inout) :: self
+    real(c_double), intent(in) :: positions(:, :), normals(:, :), distances(:)
+    integer(c_int32_t), intent(in) :: wall_id
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (size(positions, 1) /= 2 .or. any(shape(normals) /= shape(positions)) .or. &
+        size(distances) /= size(positions, 2)) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, &
+        'add_dummy_particles: positions(2, n), normals(2, n) and distances(n) must agree', &
+        stat, errmsg)
+      return
+    end if
+    call report(c_geometry_add_dummy_particles(self%ptr, positions, normals, distances, &
+      size(positions, 2, kind=c_size_t), wall_id), 'add_dummy_particles', stat, errmsg)
+  end subroutine geometry_add_dummy_particles
+
+  !> Frees the geometry; a later create starts a new one.
+  subroutine geometry_destroy(self)
+    class(mdbc_geometry), intent(inout) :: self
+    call c_geometry_free(self%ptr)
+    self%ptr = c_null_ptr
+  end subroutine geometry_destroy
+
+  subroutine geometry_final(self)
+    type(mdbc_geometry), intent(inout) :: self
+    call self%destroy()
+  end subroutine geometry_final
+
+  !> Builds the solver from parameters and a geometry (freeing one held before). The geometry
+  !> is copied and may be destroyed afterwards.
+  subroutine solver_create(self, params, geometry, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    type(mdbc_params_t), intent(in) :: params
+    type(mdbc_geometry), intent(in) :: geometry
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    type(mdbc_step_report_t) :: probe
+    logical :: same_layout
+    call self%destroy()
+    same_layout = c_sizeof(params) == c_params_size()
+    same_layout = same_layout .and. c_sizeof(probe) == c_step_report_size()
+    if (.not. same_layout) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, &
+        'mdbc_solver_new: the Fortran module does not match the library version', stat, errmsg)
+      return
+    end if
+    call report(c_solver_new(params, geometry%ptr, self%ptr), 'mdbc_solver_new', stat, errmsg)
+  end subroutine solver_create
+
+  !> One step with the time-step rule of the parameters. On failure the solver is unchanged.
+  subroutine solver_step(self, step_report, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    type(mdbc_step_report_t), intent(out) :: step_report
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_step(self%ptr, step_report), 'step', stat, errmsg)
+  end subroutine solver_step
+
+  !> One step of length dt (s). On failure the solver is unchanged.
+  subroutine solver_step_with(self, dt, step_report, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    real(c_double), intent(in) :: dt
+    type(mdbc_step_report_t), intent(out) :: step_report
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_step_with(self%ptr, dt, step_report), 'step_with', stat, errmsg)
+  end subroutine solver_step_with
+
+  !> Steps until time t_end (s); the report of the last step and the number of steps taken.
+  subroutine solver_advance_to(self, t_end, step_report, steps, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    real(c_double), intent(in) :: t_end
+    type(mdbc_step_report_t), intent(out) :: step_report
+    integer(c_int64_t), intent(out) :: steps
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_advance_to(self%ptr, t_end, step_report, steps), 'advance_to', &
+      stat, errmsg)
+  end subroutine solver_advance_to
+
+  !> Simulated time in s.
+  function solver_time(self, stat, errmsg) result(t)
+    class(mdbc_solver), intent(in) :: self
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    real(c_double) :: t
+    t = 0.0_c_double
+    call report(c_solver_time(self%ptr, t), 'time', stat, errmsg)
+  end function solver_time
+
+  !> Steps taken.
+  function solver_steps(self, stat, errmsg) result(n)
+    class(mdbc_solver), intent(in) :: self
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    integer(c_int64_t) :: n
+    n = 0
+    call report(c_solver_steps(self%ptr, n), 'steps', stat, errmsg)
+  end function solver_steps
+
+  !> Numbers of fluid and dummy particles.
+  subroutine solver_particle_counts(self, n_fluid, n_dummy, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    integer(c_size_t), intent(out) :: n_fluid, n_dummy
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_particle_counts(self%ptr, n_fluid, n_dummy), 'particle_counts', &
+      stat, errmsg)
+  end subroutine solver_particle_counts
+
+  !> The fields of every particle, fluid first: positions(2, n) and velocities(2, n) in m and
+  !> m/s, pressure(n) in Pa, kind(n) (0 fluid, 1 dummy) and free_surface(n). The arrays are
+  !> allocated here to the particle count.
+  subroutine solver_get_fields(self, positions, velocities, pressure, kind, free_surface, &
+      stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    real(c_double), allocatable, intent(out) :: positions(:, :), velocities(:, :), pressure(:)
+    integer(c_int32_t), allocatable, intent(out) :: kind(:)
+    logical, allocatable, intent(out) :: free_surface(:)
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    integer(c_size_t) :: n_fluid, n_dummy, n, got
+    integer(c_int32_t), allocatable :: flags(:)
+    integer(c_int32_t) :: status
+    status = c_solver_particle_counts(self%ptr, n_fluid, n_dummy)
+    if (status /= MDBC_STATUS_OK) then
+      call report(status, 'get_fields', stat, errmsg)
+      return
+    end if
+    n = n_fluid + n_dummy
+    allocate (positions(2, max(n, 1_c_size_t)), velocities(2, max(n, 1_c_size_t)))
+    allocate (pressure(max(n, 1_c_size_t)), kind(max(n, 1_c_size_t)), flags(max(n, 1_c_size_t)))
+    status = c_solver_get_fields(self%ptr, positions, velocities, pressure, kind, flags, n, got)
+    free_surface = flags(1:n) /= 0
+    if (n == 0) then
+      deallocate (positions, velocities, pressure, kind)
+      allocate (positions(2, 0), velocities(2, 0), pressure(0), kind(0))
+    end if
+    call report(status, 'get_fields', stat, errmsg)
+  end subroutine solver_get_fields
+
+  !> Pressure at (x, y) in Pa. A dry point gives MDBC_STATUS_DRY and NaN.
+  subroutine solver_pressure_at(self, x, y, pressure, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    real(c_double), intent(in) :: x, y
+    real(c_double), intent(out) :: pressure
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_pressure_at(self%ptr, x, y, pressure), 'pressure_at', stat, errmsg)
+  end subroutine solver_pressure_at
+
+  !> Free-surface elevation at x in m (a wave gauge). A dry gauge gives MDBC_STATUS_DRY.
+  subroutine solver_surface_elevation(self, x, elevation, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    real(c_double), intent(in) :: x
+    real(c_double), intent(out) :: elevation
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_surface_elevation(self%ptr, x, elevation), 'surface_elevation', &
+      stat, errmsg)
+  end subroutine solver_surface_elevation
+
+  !> Sets the velocity (m/s) of a wall with prescribed motion for the next steps.
+  subroutine solver_set_wall_velocity(self, wall_id, vx, vy, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    integer(c_int32_t), intent(in) :: wall_id
+    real(c_double), intent(in) :: vx, vy
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_set_wall_velocity(self%ptr, wall_id, vx, vy), 'set_wall_velocity', &
+      stat, errmsg)
+  end subroutine solver_set_wall_velocity
+
+  !> Force per unit width (N/m) that the fluid exerts on a wall.
+  subroutine solver_wall_force(self, wall_id, fx, fy, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    integer(c_int32_t), intent(in) :: wall_id
+    real(c_double), intent(out) :: fx, fy
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_wall_force(self%ptr, wall_id, fx, fy), 'wall_force', stat, errmsg)
+  end subroutine solver_wall_force
+
+  !> Writes the fields to a VTK PolyData file at path.
+  subroutine solver_write_vtk(self, path, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    character(len=*), intent(in) :: path
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_write_vtk(self%ptr, trim(path)//c_null_char), 'write_vtk', &
+      stat, errmsg)
+  end subroutine solver_write_vtk
+
+  !> Frees the solver; a later create builds a new one.
+  subroutine solver_destroy(self)
+    class(mdbc_solver), intent(inout) :: self
+    call c_solver_free(self%ptr)
+    self%ptr = c_null_ptr
+  end subroutine solver_destroy
+
+  subroutine solver_final(self)
+    type(mdbc_solver), intent(inout) :: self
+    call self%destroy()
+  end subroutine solver_final
+
+end module mdbc_isph

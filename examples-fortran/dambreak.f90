@@ -1,0 +1,83 @@
+!> Dam break in the tank of Lobovsky et al. (2014), driven through the Fortran module mdbc_isph:
+!> the same case, steps and printed values as examples-c/dambreak.c. Exits non-zero on any error
+!> status or when its own checks fail.
+program dambreak
+  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t, c_size_t
+  use, intrinsic :: iso_fortran_env, only: error_unit, output_unit
+  use mdbc_isph
+  implicit none
+
+  integer, parameter :: steps = 300, report_every = 30
+  integer(c_int32_t), parameter :: tank_id = 1
+  real(c_double), parameter :: rho_g_h = 1000.0_c_double*9.81_c_double*0.3_c_double
+  type(mdbc_params_t) :: params
+  type(mdbc_geometry) :: geometry
+  type(mdbc_solver) :: solver
+  type(mdbc_step_report_t) :: step_report
+  real(c_double) :: tank(2, 4), p, eta, fx, fy
+  real(c_double), allocatable :: positions(:, :), velocities(:, :), pressure(:)
+  integer(c_int32_t), allocatable :: kind(:)
+  logical, allocatable :: free_surface(:)
+  integer(c_size_t) :: n_fluid, n_dummy
+  integer :: major, minor, patch, step, stat, i
+  character(len=:), allocatable :: version, errmsg
+
+  call mdbc_version(major, minor, patch, version)
+  write (output_unit, '(a)') 'mdbc_isph '//version
+
+  params = mdbc_default_params()
+  params%dx = 0.02_c_double
+
+  tank = reshape([0.0_c_double, 0.6_c_double, 0.0_c_double, 0.0_c_double, &
+                  1.61_c_double, 0.0_c_double, 1.61_c_double, 0.6_c_double], [2, 4])
+  call geometry%create()
+  call geometry%add_wall(tank, .false., MDBC_FLUID_SIDE_LEFT, MDBC_WALL_CONDITION_NO_SLIP, &
+                         MDBC_WALL_MOTION_FIXED, tank_id)
+  call geometry%add_fluid_rectangle(0.0_c_double, 0.0_c_double, 0.6_c_double, 0.3_c_double)
+  call solver%create(params, geometry, stat, errmsg)
+  if (stat /= MDBC_STATUS_OK) then
+    write (error_unit, '(a)') 'dambreak: '//errmsg
+    error stop 1
+  end if
+  call geometry%destroy()
+
+  call solver%particle_counts(n_fluid, n_dummy)
+  write (output_unit, '(a,i0,a,i0)') 'fluid ', n_fluid, ' dummies ', n_dummy
+
+  do step = 1, steps
+    call solver%step(step_report, stat, errmsg)
+    if (stat /= MDBC_STATUS_OK) then
+      write (error_unit, '(a)') 'dambreak: '//errmsg
+      error stop 1
+    end if
+    if (mod(step, report_every) == 0) then
+      call solver%pressure_at(0.01_c_double, 0.01_c_double, p)
+      call solver%surface_elevation(0.3_c_double, eta)
+      call solver%wall_force(tank_id, fx, fy)
+      write (output_unit, '(a,i0,2(a,es16.9e2),a,i0,4(a,es16.9e2))') 'step ', step, &
+        ' t ', step_report%time, ' dt ', step_report%dt, ' iters ', step_report%ppe_iterations, &
+        ' p ', p, ' eta ', eta, ' fx ', fx, ' fy ', fy
+      if (.not. (p > 0.0_c_double .and. p < 2.0_c_double*rho_g_h) .or. &
+          .not. (eta > 0.0_c_double .and. eta < 0.3_c_double + params%dx)) then
+        write (error_unit, '(a,i0)') 'dambreak: probe out of range at step ', step
+        error stop 1
+      end if
+    end if
+  end do
+
+  call solver%get_fields(positions, velocities, pressure, kind, free_surface)
+  do i = 1, int(n_fluid)
+    if (pressure(i) /= pressure(i) .or. positions(1, i) < -params%dx .or. &
+        positions(1, i) > 1.61_c_double + params%dx .or. kind(i) /= 0) then
+      write (error_unit, '(a,i0)') 'dambreak: bad fluid particle ', i - 1
+      error stop 1
+    end if
+  end do
+  if (count(free_surface) == 0 .or. size(velocities, 2) /= size(pressure)) then
+    write (error_unit, '(a)') 'dambreak: fields inconsistent'
+    error stop 1
+  end if
+  write (output_unit, '(a,i0,a,f6.4,a)') 'dambreak: ', steps, ' steps to t = ', &
+    step_report%time, ' s, checks passed'
+  call solver%destroy()
+end program dambreak

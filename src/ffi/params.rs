@@ -1,0 +1,261 @@
+//! `MdbcParams`: the C mirror of [`Parameters`], and its conversions.
+//!
+//! Adding a field to [`Parameters`] means adding it here in three places (the struct, the two
+//! conversions), to the Fortran type `mdbc_params_t`, and regenerating the header. Until then the
+//! C face uses the field's default; `tests/ffi_header.rs` fails, naming every field of
+//! [`Parameters`] that `MdbcParams` does not mirror.
+
+use super::ptr::{bad_enum, flag, out};
+use super::status::{Failure, MdbcStatus};
+use crate::math::Vector;
+use crate::params::{Parameters, PpePreconditioner, TimeStepping};
+
+/// Values of `MdbcParams::time_stepping`.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MdbcTimeStepping {
+    /// Adaptive step from `cfl` and `dt_max`.
+    Adaptive = 0,
+    /// Fixed step `fixed_dt`.
+    Fixed = 1,
+}
+
+/// Values of `MdbcParams::ppe_preconditioner`.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MdbcPreconditioner {
+    /// Inverse diagonal.
+    Jacobi = 0,
+    /// Incomplete LU on the matrix pattern.
+    Ilu0 = 1,
+}
+
+/// Every tunable of the solver, SI units. Fill it with `mdbc_params_init`, then change fields.
+/// Flags are `int32_t` 0 or 1; enum fields take the `MDBC_...` constants; any other value is
+/// rejected by `mdbc_solver_new` with `MDBC_STATUS_INVALID_ARGUMENT`, and a value out of range
+/// with `MDBC_STATUS_INVALID_PARAMETER`. The struct grows between versions: use the header of
+/// the library you link (`mdbc_params_size` returns the library's size of it); new fields are
+/// appended at the end.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MdbcParams {
+    /// Particle spacing in m. Default 0.01.
+    pub dx: f64,
+    /// Smoothing length over particle spacing. Default 1.3.
+    pub h_over_dx: f64,
+    /// Layers of dummy particles behind each wall; 0 derives `ceil(2 h / dx)`. Default 0.
+    pub n_layers: i32,
+    /// Reference density in kg/m^3. Default 1000.
+    pub rho: f64,
+    /// Kinematic viscosity in m^2/s. Default 1e-6.
+    pub nu: f64,
+    /// Gravitational acceleration, x component, in m/s^2. Default 0.
+    pub gravity_x: f64,
+    /// Gravitational acceleration, y component, in m/s^2. Default -9.81.
+    pub gravity_y: f64,
+    /// `MDBC_TIME_STEPPING_ADAPTIVE` or `MDBC_TIME_STEPPING_FIXED`. Default adaptive.
+    pub time_stepping: i32,
+    /// Step in s with fixed time stepping (ignored when adaptive). Default 1e-4.
+    pub fixed_dt: f64,
+    /// Courant number of the adaptive step (ignored when fixed). Default 0.1.
+    pub cfl: f64,
+    /// Upper bound of the adaptive step in s; 0 derives `cfl dx / sqrt(2 g H)` from the initial
+    /// water column of height `H`. Default 0.
+    pub dt_max: f64,
+    /// Free-surface threshold on the divergence of position. Default 1.5.
+    pub free_surface_threshold: f64,
+    /// Shifting coefficient (<= 0.5; 0 disables shifting). Default 0.1.
+    pub shift_coefficient: f64,
+    /// Largest shift per step as a fraction of `dx`. Default 0.05.
+    pub shift_max_fraction: f64,
+    /// `beta` of C_cut. Default 0.1.
+    pub c_cut_beta: f64,
+    /// Apply C_cut to the edge-point velocity (0/1). Default 1.
+    pub c_cut: i32,
+    /// Apply C_van to dummies of non-horizontal walls (0/1). Default 1.
+    pub c_van: i32,
+    /// First-order mirror-point pressure weights instead of a Shepard average (0/1). Default 1.
+    pub first_order_mirror: i32,
+    /// Mirror-point pressure sums over active dummies as well as the fluid (0/1). Default 0.
+    pub mirror_includes_dummies: i32,
+    /// Relaxation coefficient of the volume-error source (in [0, 1]). Default 0.05.
+    pub volume_relaxation: f64,
+    /// Relative residual tolerance of the PPE solve. Default 1e-8.
+    pub ppe_tolerance: f64,
+    /// Iteration limit of the PPE solve (>= 1). Default 2000.
+    pub ppe_max_iterations: i32,
+    /// `MDBC_PRECONDITIONER_JACOBI` or `MDBC_PRECONDITIONER_ILU0`. Default ILU(0).
+    pub ppe_preconditioner: i32,
+    /// Steps between reorderings of the fluid by cell; 0 never. Default 25.
+    pub reorder_interval: i32,
+    /// Smallest eigenvalue of the correction matrix below which the plain kernel gradient is
+    /// used (in [0, 1)). Default 0.2.
+    pub correction_min_eigenvalue: f64,
+    /// Wall guard: a fluid particle closer than `dx / 2` to a wall and moving into it loses that
+    /// normal velocity after the corrector (0/1). Default 1.
+    pub wall_guard: i32,
+    /// Largest volume error `|1 - C/C_ref|` the volume-error source acts on (> 0). Default 0.002.
+    pub volume_error_limit: f64,
+    /// Clip negative pressures of the PPE solution to zero (0/1). Default 1.
+    pub clamp_negative_pressure: i32,
+}
+
+/// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
+fn count(value: i32, name: &str) -> Result<usize, Failure> {
+    usize::try_from(value).map_err(|_| {
+        Failure::new(
+            MdbcStatus::InvalidParameter,
+            format!("invalid parameter `{name}` = {value}: must be >= 0"),
+        )
+    })
+}
+
+/// A count of the Rust parameters as an `int32_t`, saturated.
+fn c_count(value: usize) -> i32 {
+    i32::try_from(value).unwrap_or(i32::MAX)
+}
+
+impl From<&Parameters> for MdbcParams {
+    fn from(p: &Parameters) -> Self {
+        let (mode, fixed_dt, cfl, dt_max) = match p.time_stepping {
+            TimeStepping::Fixed(dt) => (MdbcTimeStepping::Fixed, dt, 0.1, 0.0),
+            TimeStepping::Adaptive { cfl, dt_max } => {
+                (MdbcTimeStepping::Adaptive, 1e-4, cfl, dt_max.unwrap_or(0.0))
+            }
+        };
+        MdbcParams {
+            dx: p.dx,
+            h_over_dx: p.h_over_dx,
+            n_layers: p.n_layers.map_or(0, c_count),
+            rho: p.rho,
+            nu: p.nu,
+            gravity_x: p.gravity.x,
+            gravity_y: p.gravity.y,
+            time_stepping: mode as i32,
+            fixed_dt,
+            cfl,
+            dt_max,
+            free_surface_threshold: p.free_surface_threshold,
+            shift_coefficient: p.shift_coefficient,
+            shift_max_fraction: p.shift_max_fraction,
+            c_cut_beta: p.c_cut_beta,
+            c_cut: p.c_cut.into(),
+            c_van: p.c_van.into(),
+            first_order_mirror: p.first_order_mirror.into(),
+            mirror_includes_dummies: p.mirror_includes_dummies.into(),
+            volume_relaxation: p.volume_relaxation,
+            ppe_tolerance: p.ppe_tolerance,
+            ppe_max_iterations: c_count(p.ppe_max_iterations),
+            ppe_preconditioner: match p.ppe_preconditioner {
+                PpePreconditioner::Jacobi => MdbcPreconditioner::Jacobi,
+                PpePreconditioner::Ilu0 => MdbcPreconditioner::Ilu0,
+            } as i32,
+            reorder_interval: c_count(p.reorder_interval),
+            correction_min_eigenvalue: p.correction_min_eigenvalue,
+            wall_guard: p.wall_guard.into(),
+            volume_error_limit: p.volume_error_limit,
+            clamp_negative_pressure: p.clamp_negative_pressure.into(),
+        }
+    }
+}
+
+impl MdbcParams {
+    /// The Rust parameters, validated: enum and flag integers (`InvalidArgument`), then ranges
+    /// (`InvalidParameter`).
+    pub(crate) fn to_parameters(self) -> Result<Parameters, Failure> {
+        let time_stepping = match self.time_stepping {
+            x if x == MdbcTimeStepping::Adaptive as i32 => TimeStepping::Adaptive {
+                cfl: self.cfl,
+                dt_max: (self.dt_max != 0.0).then_some(self.dt_max),
+            },
+            x if x == MdbcTimeStepping::Fixed as i32 => TimeStepping::Fixed(self.fixed_dt),
+            x => {
+                return Err(bad_enum(
+                    "params.time_stepping",
+                    x,
+                    "MDBC_TIME_STEPPING_ADAPTIVE (0) or MDBC_TIME_STEPPING_FIXED (1)",
+                ))
+            }
+        };
+        let ppe_preconditioner = match self.ppe_preconditioner {
+            x if x == MdbcPreconditioner::Jacobi as i32 => PpePreconditioner::Jacobi,
+            x if x == MdbcPreconditioner::Ilu0 as i32 => PpePreconditioner::Ilu0,
+            x => {
+                return Err(bad_enum(
+                    "params.ppe_preconditioner",
+                    x,
+                    "MDBC_PRECONDITIONER_JACOBI (0) or MDBC_PRECONDITIONER_ILU0 (1)",
+                ))
+            }
+        };
+        let n_layers = count(self.n_layers, "n_layers")?;
+        // The update gives any field not mirrored yet its default.
+        #[allow(clippy::needless_update)]
+        let p = Parameters {
+            dx: self.dx,
+            h_over_dx: self.h_over_dx,
+            n_layers: (n_layers > 0).then_some(n_layers),
+            rho: self.rho,
+            nu: self.nu,
+            gravity: Vector::new(self.gravity_x, self.gravity_y),
+            time_stepping,
+            free_surface_threshold: self.free_surface_threshold,
+            shift_coefficient: self.shift_coefficient,
+            shift_max_fraction: self.shift_max_fraction,
+            c_cut_beta: self.c_cut_beta,
+            c_cut: flag(self.c_cut, "params.c_cut")?,
+            c_van: flag(self.c_van, "params.c_van")?,
+            first_order_mirror: flag(self.first_order_mirror, "params.first_order_mirror")?,
+            mirror_includes_dummies: flag(
+                self.mirror_includes_dummies,
+                "params.mirror_includes_dummies",
+            )?,
+            volume_relaxation: self.volume_relaxation,
+            ppe_tolerance: self.ppe_tolerance,
+            ppe_max_iterations: count(self.ppe_max_iterations, "ppe_max_iterations")?,
+            ppe_preconditioner,
+            reorder_interval: count(self.reorder_interval, "reorder_interval")?,
+            correction_min_eigenvalue: self.correction_min_eigenvalue,
+            wall_guard: flag(self.wall_guard, "params.wall_guard")?,
+            volume_error_limit: self.volume_error_limit,
+            clamp_negative_pressure: flag(
+                self.clamp_negative_pressure,
+                "params.clamp_negative_pressure",
+            )?,
+            ..Parameters::default()
+        };
+        p.validate()
+            .map_err(|e| Failure::new(MdbcStatus::InvalidParameter, e.to_string()))?;
+        Ok(p)
+    }
+}
+
+/// Fills `params_out` with the documented defaults (those of the Rust `Parameters::default`).
+///
+/// # Safety
+/// `params_out` must be NULL or valid for writing one `MdbcParams`.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_params_init(params_out: *mut MdbcParams) -> MdbcStatus {
+    guard!({
+        *out(params_out, "params_out")? = MdbcParams::from(&Parameters::default());
+        Ok(())
+    })
+}
+
+/// `sizeof(MdbcParams)` as the library was built, to check a binding's layout against.
+#[no_mangle]
+pub extern "C" fn mdbc_params_size() -> usize {
+    std::mem::size_of::<MdbcParams>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip() {
+        let p = Parameters::default();
+        let c = MdbcParams::from(&p);
+        assert_eq!(c.to_parameters().unwrap(), p);
+    }
+}

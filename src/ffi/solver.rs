@@ -1,0 +1,573 @@
+//! The solver handle: construction, stepping, fields, probes, wall motion and wall forces.
+
+use std::ffi::{c_char, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use super::geometry::{parse_wall_id, MdbcGeometry};
+use super::params::MdbcParams;
+use super::ptr::{finite, input, out, slice_mut};
+use super::status::{copy_message, panic_message, run_quiet, Failure, FfiResult, MdbcStatus};
+use crate::geometry::{FluidSide, Wall, WallMotion};
+use crate::math::{perp, Vector};
+use crate::output;
+use crate::solver::{BuildError, Solver, StepError, StepReport};
+
+/// What one step did (the mirror of the Rust `StepReport`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MdbcStepReport {
+    /// Time after the step, in s.
+    pub time: f64,
+    /// Step length in s.
+    pub dt: f64,
+    /// Krylov iterations of the PPE solve.
+    pub ppe_iterations: i64,
+    /// Final relative residual of the PPE solve.
+    pub ppe_residual: f64,
+    /// Unknowns of the PPE.
+    pub ppe_unknowns: i64,
+    /// Fluid particles.
+    pub n_fluid: i64,
+    /// Fluid particles flagged free surface.
+    pub n_free_surface: i64,
+    /// Dummies that took part in the step.
+    pub n_active_dummies: i64,
+    /// Largest fluid speed after the step, in m/s.
+    pub max_speed: f64,
+    /// Fluid particles whose velocity into a wall the wall guard removed this step.
+    pub n_wall_guarded: i64,
+}
+
+fn c_i64(n: impl TryInto<i64>) -> i64 {
+    n.try_into().unwrap_or(i64::MAX)
+}
+
+impl From<&StepReport> for MdbcStepReport {
+    fn from(r: &StepReport) -> Self {
+        MdbcStepReport {
+            time: r.time,
+            dt: r.dt,
+            ppe_iterations: c_i64(r.ppe_iterations),
+            ppe_residual: r.ppe_residual,
+            ppe_unknowns: c_i64(r.ppe_unknowns),
+            n_fluid: c_i64(r.n_fluid),
+            n_free_surface: c_i64(r.n_free_surface),
+            n_active_dummies: c_i64(r.n_active_dummies),
+            max_speed: r.max_speed,
+            n_wall_guarded: c_i64(r.n_wall_guarded),
+        }
+    }
+}
+
+/// A solver (opaque). One thread at a time may use a handle; different handles may be used from
+/// different threads at once.
+pub struct MdbcSolver {
+    solver: Solver,
+    /// The walls as given, for the force integral.
+    walls: Vec<Wall>,
+    /// Per wall, one of its edge points and where it started, to follow the wall's displacement.
+    edge_ref: Vec<Option<(usize, Vector)>>,
+    last_error: String,
+    poisoned: bool,
+}
+
+fn build_failure(e: BuildError) -> Failure {
+    let status = match &e {
+        BuildError::Parameter(_) => MdbcStatus::InvalidParameter,
+        BuildError::Geometry(_) => MdbcStatus::GeometryError,
+        BuildError::NoFluid => MdbcStatus::NoFluid,
+    };
+    Failure::new(status, e.to_string())
+}
+
+fn step_failure(e: StepError) -> Failure {
+    let status = match &e {
+        StepError::Ppe { .. } => MdbcStatus::PpeNotConverged,
+        StepError::Assembly { .. } => MdbcStatus::PpeAssembly,
+        StepError::NonFinite { .. } => MdbcStatus::NonFinite,
+        StepError::LeftDomain { .. } => MdbcStatus::LeftDomain,
+        StepError::InvalidTimeStep(_) => MdbcStatus::InvalidArgument,
+    };
+    Failure::new(status, e.to_string())
+}
+
+impl MdbcSolver {
+    fn wall_index(&self, id: u32) -> Result<usize, Failure> {
+        self.walls
+            .iter()
+            .position(|w| w.id == id)
+            .ok_or_else(|| Failure::new(MdbcStatus::UnknownWall, format!("no wall with id {id}")))
+    }
+
+    /// How far wall `w` has moved since the start, from one of its edge points.
+    fn displacement(&self, w: usize) -> Vector {
+        self.edge_ref[w].map_or(Vector::zeros(), |(e, start)| {
+            self.solver.boundary().edges[e] - start
+        })
+    }
+
+    /// The force per unit width that the fluid exerts on wall `w`, in N/m:
+    /// `F = -sum p(x) n ds` over the wall's segments (at their current position), each cut into
+    /// pieces of at most `dx / 2` sampled at their midpoints, `n` the unit normal of the segment
+    /// towards the fluid, `p` the probe pressure of `pressure_at`, zero at dry samples.
+    fn wall_force(&self, w: usize) -> Vector {
+        let wall = &self.walls[w];
+        let shift = self.displacement(w);
+        let side = match wall.fluid_side {
+            FluidSide::Left => 1.0,
+            FluidSide::Right => -1.0,
+        };
+        let n_pts = wall.points.len();
+        let n_seg = match (wall.closed, n_pts) {
+            (_, 0 | 1) => 0,
+            (true, n) => n,
+            (false, n) => n - 1,
+        };
+        let piece = 0.5 * self.solver.parameters().dx;
+        let mut force = Vector::zeros();
+        for s in 0..n_seg {
+            let a = wall.points[s] + shift;
+            let t = wall.points[(s + 1) % n_pts] + shift - a;
+            let len = t.norm();
+            if len == 0.0 {
+                continue;
+            }
+            let normal = perp(&t) * (side / len);
+            let m = (len / piece).ceil().max(1.0) as usize;
+            let ds = len / m as f64;
+            for k in 0..m {
+                let x = a + t * ((k as f64 + 0.5) / m as f64);
+                if let Some(p) = self.solver.pressure_at(x) {
+                    force -= normal * (p * ds);
+                }
+            }
+        }
+        force
+    }
+}
+
+/// Runs `body` on the solver behind `ptr`: a panic inside marks the handle unusable, and a
+/// failure's message is kept on the handle as well as on the thread.
+///
+/// # Safety
+/// `ptr` must be NULL or a live handle from `mdbc_solver_new`.
+unsafe fn with_solver(
+    ptr: *mut MdbcSolver,
+    body: impl FnOnce(&mut MdbcSolver) -> FfiResult,
+) -> FfiResult {
+    let handle = out(ptr, "solver")?;
+    if handle.poisoned {
+        return Err(Failure::new(
+            MdbcStatus::Panic,
+            "an earlier call on this solver panicked; free it and build a new one",
+        ));
+    }
+    let result = match catch_unwind(AssertUnwindSafe(|| body(&mut *handle))) {
+        Ok(r) => r,
+        Err(payload) => {
+            handle.poisoned = true;
+            Err(Failure::new(
+                MdbcStatus::Panic,
+                panic_message(payload.as_ref()),
+            ))
+        }
+    };
+    result.inspect_err(|f| handle.last_error.clone_from(&f.message))
+}
+
+/// Builds a solver from parameters and a geometry and writes it to `solver_out` (NULL on
+/// failure; read the reason with `mdbc_last_error_message`). The geometry is copied.
+///
+/// Errors: `INVALID_ARGUMENT` (an enum or flag field out of range), `INVALID_PARAMETER`,
+/// `GEOMETRY_ERROR`, `NO_FLUID`.
+///
+/// # Safety
+/// `params` must be NULL or point to an `MdbcParams`; `geometry` NULL or a live handle;
+/// `solver_out` NULL or valid for writing one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_new(
+    params: *const MdbcParams,
+    geometry: *const MdbcGeometry,
+    solver_out: *mut *mut MdbcSolver,
+) -> MdbcStatus {
+    guard!({
+        let slot = out(solver_out, "solver_out")?;
+        *slot = std::ptr::null_mut();
+        let params = input(params, "params")?.to_parameters()?;
+        let geometry = &input(geometry, "geometry")?.geometry;
+        let solver = Solver::new(params, geometry).map_err(build_failure)?;
+        let edges = &solver.boundary().edges;
+        let edge_walls = &solver.boundary().edge_wall;
+        let edge_ref = (0..geometry.walls.len())
+            .map(|w| {
+                edge_walls
+                    .iter()
+                    .position(|&ew| ew == w)
+                    .map(|e| (e, edges[e]))
+            })
+            .collect();
+        *slot = Box::into_raw(Box::new(MdbcSolver {
+            walls: geometry.walls.clone(),
+            edge_ref,
+            solver,
+            last_error: String::new(),
+            poisoned: false,
+        }));
+        Ok(())
+    })
+}
+
+/// Frees a solver. NULL is a no-op.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle from `mdbc_solver_new`, not used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_free(solver: *mut MdbcSolver) {
+    let _ = run_quiet(|| {
+        if !solver.is_null() {
+            drop(Box::from_raw(solver));
+        }
+        MdbcStatus::Ok
+    });
+}
+
+/// Copies the message of the most recent failed call on `solver` (empty when none failed); the
+/// buffer rules are those of `mdbc_last_error_message`. Never changes the message.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `buf` NULL or valid for `capacity` bytes; `len_out`
+/// NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_last_error(
+    solver: *const MdbcSolver,
+    buf: *mut c_char,
+    capacity: usize,
+    len_out: *mut usize,
+) -> MdbcStatus {
+    run_quiet(|| match input(solver, "solver") {
+        Ok(h) => copy_message(&h.last_error, buf, capacity, len_out),
+        Err(f) => f.status,
+    })
+}
+
+/// Advances one step with the time-step rule of the parameters and writes its report.
+/// On failure (`PPE_NOT_CONVERGED`, `PPE_ASSEMBLY`, `NON_FINITE`, `LEFT_DOMAIN`) the solver is
+/// left exactly as before the call.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `report_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_step(
+    solver: *mut MdbcSolver,
+    report_out: *mut MdbcStepReport,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let report = out(report_out, "report_out")?;
+        let r = h.solver.step().map_err(step_failure)?;
+        *report = MdbcStepReport::from(&r);
+        Ok(())
+    }))
+}
+
+/// Advances one step of length `dt` (s, finite and > 0, else `INVALID_ARGUMENT`); otherwise as
+/// `mdbc_solver_step`.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `report_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_step_with(
+    solver: *mut MdbcSolver,
+    dt: f64,
+    report_out: *mut MdbcStepReport,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let report = out(report_out, "report_out")?;
+        let r = h.solver.step_with(dt).map_err(step_failure)?;
+        *report = MdbcStepReport::from(&r);
+        Ok(())
+    }))
+}
+
+/// Steps until the time reaches `t_end` (s), the last step shortened to land on it. Writes the
+/// report of the last step taken (zeros when none was needed) and the number of steps taken.
+/// `t_end` must be finite and not behind the current time. On a failed step the solver holds the
+/// state after the steps that succeeded, `steps_out` counts them and `report_out` is zeroed; the
+/// failed step itself changed nothing.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `report_out` and `steps_out` NULL or valid for one
+/// write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_advance_to(
+    solver: *mut MdbcSolver,
+    t_end: f64,
+    report_out: *mut MdbcStepReport,
+    steps_out: *mut i64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let report = out(report_out, "report_out")?;
+        let steps = out(steps_out, "steps_out")?;
+        let t_end = finite(t_end, "t_end")?;
+        let now = h.solver.time();
+        if t_end < now - 1e-12 {
+            return Err(Failure::new(
+                MdbcStatus::InvalidArgument,
+                format!("t_end = {t_end} s lies behind the current time {now} s"),
+            ));
+        }
+        *report = MdbcStepReport::default();
+        let before = h.solver.steps();
+        let result = h.solver.advance_to(t_end);
+        *steps = c_i64(h.solver.steps() - before);
+        let reports = result.map_err(step_failure)?;
+        if let Some(last) = reports.last() {
+            *report = MdbcStepReport::from(last);
+        }
+        Ok(())
+    }))
+}
+
+/// Writes the simulated time in s.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `time_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_time(
+    solver: *mut MdbcSolver,
+    time_out: *mut f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        *out(time_out, "time_out")? = h.solver.time();
+        Ok(())
+    }))
+}
+
+/// Writes the number of steps taken.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `steps_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_steps(
+    solver: *mut MdbcSolver,
+    steps_out: *mut i64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        *out(steps_out, "steps_out")? = c_i64(h.solver.steps());
+        Ok(())
+    }))
+}
+
+/// Writes the numbers of fluid and dummy particles. The fields hold `n_fluid + n_dummy`
+/// particles.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `n_fluid_out` and `n_dummy_out` NULL or valid for one
+/// write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_particle_counts(
+    solver: *mut MdbcSolver,
+    n_fluid_out: *mut usize,
+    n_dummy_out: *mut usize,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let nf = out(n_fluid_out, "n_fluid_out")?;
+        let nd = out(n_dummy_out, "n_dummy_out")?;
+        *nf = h.solver.particles().n_fluid;
+        *nd = h.solver.particles().n_dummy();
+        Ok(())
+    }))
+}
+
+/// Copies the fields of every particle, fluid first and then dummies, each in a stable order
+/// (the order of generation): positions and velocities interleaved `x0, y0, x1, y1, ...` (each
+/// buffer `2 capacity` doubles, m and m/s), pressure in Pa, kind (0 fluid, 1 dummy) and the
+/// free-surface flag (0/1, 0 for dummies), each `capacity` values. Writes the particle count to
+/// `n_out`; when `capacity` is smaller, nothing is copied and the status is `BUFFER_TOO_SMALL`.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; each buffer NULL or valid for the length above;
+/// `n_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_get_fields(
+    solver: *mut MdbcSolver,
+    positions_xy: *mut f64,
+    velocities_xy: *mut f64,
+    pressure: *mut f64,
+    kind: *mut i32,
+    free_surface: *mut i32,
+    capacity: usize,
+    n_out: *mut usize,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let n_out = out(n_out, "n_out")?;
+        let n = h.solver.particles().len();
+        *n_out = n;
+        for (null, name) in [
+            (positions_xy.is_null(), "positions_xy"),
+            (velocities_xy.is_null(), "velocities_xy"),
+            (pressure.is_null(), "pressure"),
+            (kind.is_null(), "kind"),
+            (free_surface.is_null(), "free_surface"),
+        ] {
+            if null {
+                return Err(super::ptr::null(name));
+            }
+        }
+        if capacity < n {
+            return Err(Failure::new(
+                MdbcStatus::BufferTooSmall,
+                format!("the fields hold {n} particles; the buffers hold {capacity}"),
+            ));
+        }
+        let f = h.solver.fields();
+        let pos = slice_mut(positions_xy, 2 * n, "positions_xy")?;
+        let vel = slice_mut(velocities_xy, 2 * n, "velocities_xy")?;
+        let prs = slice_mut(pressure, n, "pressure")?;
+        let knd = slice_mut(kind, n, "kind")?;
+        let fs = slice_mut(free_surface, n, "free_surface")?;
+        for i in 0..n {
+            pos[2 * i] = f.position[i].x;
+            pos[2 * i + 1] = f.position[i].y;
+            vel[2 * i] = f.velocity[i].x;
+            vel[2 * i + 1] = f.velocity[i].y;
+            prs[i] = f.pressure[i];
+            knd[i] = i32::from(f.kind[i]);
+            fs[i] = i32::from(f.free_surface[i]);
+        }
+        Ok(())
+    }))
+}
+
+/// Writes the pressure at `(x, y)` in Pa: a Shepard average over the fluid and active dummy
+/// particles within one kernel support. `DRY` (and NaN written) when no particle is that close.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `pressure_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_pressure_at(
+    solver: *mut MdbcSolver,
+    x: f64,
+    y: f64,
+    pressure_out: *mut f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let p = out(pressure_out, "pressure_out")?;
+        let point = Vector::new(finite(x, "x")?, finite(y, "y")?);
+        *p = f64::NAN;
+        *p = h.solver.pressure_at(point).ok_or_else(|| {
+            Failure::new(
+                MdbcStatus::Dry,
+                format!("no particle near ({x}, {y}): the probe is dry"),
+            )
+        })?;
+        Ok(())
+    }))
+}
+
+/// Writes the free-surface elevation in m at horizontal position `x` (a wave gauge: the highest
+/// point of the vertical through `x` where the fluid's kernel sum reaches one half). `DRY` (and
+/// NaN written) when the vertical is dry.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `elevation_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_surface_elevation(
+    solver: *mut MdbcSolver,
+    x: f64,
+    elevation_out: *mut f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let e = out(elevation_out, "elevation_out")?;
+        let x = finite(x, "x")?;
+        *e = f64::NAN;
+        *e = h.solver.surface_elevation(x).ok_or_else(|| {
+            Failure::new(
+                MdbcStatus::Dry,
+                format!("no fluid near x = {x}: the gauge is dry"),
+            )
+        })?;
+        Ok(())
+    }))
+}
+
+/// Sets the velocity (m/s) of the wall `wall_id`, which must have been added with
+/// `MDBC_WALL_MOTION_PRESCRIBED`, for the next steps. Errors: `UNKNOWN_WALL`,
+/// `WALL_NOT_MOVABLE`, `INVALID_ARGUMENT` (a non-finite component).
+///
+/// # Safety
+/// `solver` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_set_wall_velocity(
+    solver: *mut MdbcSolver,
+    wall_id: i32,
+    vx: f64,
+    vy: f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let id = parse_wall_id(wall_id)?;
+        let w = h.wall_index(id)?;
+        let v = Vector::new(finite(vx, "vx")?, finite(vy, "vy")?);
+        if h.walls[w].motion != WallMotion::Prescribed {
+            return Err(Failure::new(
+                MdbcStatus::WallNotMovable,
+                format!("wall {id} is fixed; only walls with prescribed motion can move"),
+            ));
+        }
+        h.solver
+            .set_wall_velocity(id, v)
+            .map_err(|m| Failure::new(MdbcStatus::InvalidArgument, m))
+    }))
+}
+
+/// Writes the force per unit width (N/m) that the fluid exerts on the wall `wall_id`:
+/// `F = -sum p n ds` along the wall's segments at their current position, each segment cut into
+/// pieces of at most `dx / 2` sampled at their midpoints, `n` the segment's unit normal towards
+/// the fluid and `p` the pressure of `mdbc_solver_pressure_at` (zero where dry). On a floor under
+/// still water of depth `H` and length `L` this is `(0, -rho g H L)`. Errors: `UNKNOWN_WALL`.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `fx_out` and `fy_out` NULL or valid for one write.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_wall_force(
+    solver: *mut MdbcSolver,
+    wall_id: i32,
+    fx_out: *mut f64,
+    fy_out: *mut f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let fx = out(fx_out, "fx_out")?;
+        let fy = out(fy_out, "fy_out")?;
+        let w = h.wall_index(parse_wall_id(wall_id)?)?;
+        let f = h.wall_force(w);
+        *fx = f.x;
+        *fy = f.y;
+        Ok(())
+    }))
+}
+
+/// Writes the fields of every particle to a VTK PolyData file (`.vtp`) at the UTF-8 path `path`,
+/// atomically (a temporary file renamed over it). Errors: `INVALID_ARGUMENT` (not UTF-8),
+/// `IO_ERROR`.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_write_vtk(
+    solver: *mut MdbcSolver,
+    path: *const c_char,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        if path.is_null() {
+            return Err(super::ptr::null("path"));
+        }
+        let path = CStr::from_ptr(path)
+            .to_str()
+            .map_err(|_| Failure::new(MdbcStatus::InvalidArgument, "`path` is not valid UTF-8"))?;
+        let fields = h.solver.fields();
+        let time = h.solver.time();
+        output::write_atomic_with(std::path::Path::new(path), |w| {
+            output::vtk::write_vtp(w, time, &fields)
+        })
+        .map_err(|e| Failure::new(MdbcStatus::IoError, e.to_string()))
+    }))
+}

@@ -1,0 +1,201 @@
+//! Builds the C example with `-Wall -Wextra -Wpedantic -Werror` against the shared and the static
+//! library (and once under AddressSanitizer and UBSan), runs them, and builds and runs the Fortran
+//! example when `gfortran` is on the PATH; the C, Fortran and Rust runs must print the same probe
+//! values.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mdbc_isph::geometry::presets;
+use mdbc_isph::{Parameters, Solver, Vector};
+
+/// The cargo profile directory of this test binary (`target/<profile>`).
+fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps")
+        .to_path_buf()
+}
+
+/// Builds the static and shared libraries into the profile directory of this test.
+fn build_libraries() -> PathBuf {
+    let dir = profile_dir();
+    let target = dir.parent().unwrap();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "--lib", "--target-dir"]).arg(target);
+    match dir.file_name().and_then(|n| n.to_str()) {
+        Some("release") => cmd.arg("--release"),
+        _ => cmd.args(["--profile", "test"]),
+    };
+    let status = cmd
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .status()
+        .expect("run cargo");
+    assert!(status.success(), "cargo build --lib failed");
+    for lib in ["libmdbc_isph.a", "libmdbc_isph.so"] {
+        assert!(
+            dir.join(lib).exists(),
+            "{lib} not built in {}",
+            dir.display()
+        );
+    }
+    dir
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = profile_dir().join("ffi-examples").join(name);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap_or_else(|e| panic!("run {cmd:?}: {e}"));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The values of the `step` lines: step, t, dt, iterations, probe pressure, water level.
+fn probe_lines(output: &str) -> Vec<[f64; 6]> {
+    output
+        .lines()
+        .filter(|l| l.starts_with("step "))
+        .map(|l| {
+            let v: Vec<&str> = l.split_whitespace().collect();
+            let num = |label: &str| -> f64 {
+                let k = v.iter().position(|t| *t == label).unwrap();
+                v[k + 1].parse().unwrap()
+            };
+            [
+                num("step"),
+                num("t"),
+                num("dt"),
+                num("iters"),
+                num("p"),
+                num("eta"),
+            ]
+        })
+        .collect()
+}
+
+/// The same run through the Rust API.
+fn rust_probes() -> Vec<[f64; 6]> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let params = Parameters {
+            dx: 0.02,
+            ..Parameters::default()
+        };
+        let mut s = Solver::new(params, &presets::lobovsky_tank()).unwrap();
+        let mut lines = Vec::new();
+        for step in 1..=300 {
+            let r = s.step().unwrap();
+            if step % 30 == 0 {
+                lines.push([
+                    step as f64,
+                    r.time,
+                    r.dt,
+                    r.ppe_iterations as f64,
+                    s.pressure_at(Vector::new(0.01, 0.01)).unwrap(),
+                    s.surface_elevation(0.3).unwrap(),
+                ]);
+            }
+        }
+        lines
+    })
+}
+
+#[track_caller]
+fn assert_same(a: &[[f64; 6]], b: &[[f64; 6]], what: &str) {
+    assert_eq!(a.len(), 10, "{what}: expected 10 step lines");
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (x, y) in a.iter().zip(b) {
+        for (u, v) in x.iter().zip(y) {
+            assert!(
+                (u - v).abs() <= 1e-8 * u.abs().max(v.abs()),
+                "{what}: {x:?} != {y:?}"
+            );
+        }
+    }
+}
+
+fn tool_available(tool: &str) -> bool {
+    Command::new(tool)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn c_and_fortran_examples_build_run_and_agree() {
+    let lib = build_libraries();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let include = root.join("include");
+
+    let c_out = out_dir("c");
+    run(Command::new("make")
+        .current_dir(root.join("examples-c"))
+        .arg(format!("OUT={}", c_out.display()))
+        .arg(format!("MDBC_INCLUDE_DIR={}", include.display()))
+        .arg(format!("MDBC_LIB_DIR={}", lib.display()))
+        .arg("-B"));
+    let shared = run(&mut Command::new(c_out.join("dambreak-shared")));
+    let stat = run(&mut Command::new(c_out.join("dambreak-static")));
+    assert!(shared.contains("checks passed"), "{shared}");
+    assert_eq!(shared, stat, "shared and static builds print the same");
+    let c_lines = probe_lines(&shared);
+    assert_same(&c_lines, &rust_probes(), "C against Rust");
+
+    // AddressSanitizer and UBSan (LeakSanitizer runs at exit).
+    let asan = c_out.join("dambreak-asan");
+    let built = Command::new("cc")
+        .args(["-std=c11", "-O1", "-g", "-fno-omit-frame-pointer"])
+        .args(["-fsanitize=address,undefined", "-fno-sanitize-recover=all"])
+        .args(["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-I"])
+        .arg(&include)
+        .arg("-o")
+        .arg(&asan)
+        .arg(root.join("examples-c/dambreak.c"))
+        .arg(lib.join("libmdbc_isph.a"))
+        .args(["-lpthread", "-ldl", "-lm"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if built {
+        let out = run(&mut Command::new(&asan));
+        assert_eq!(out, shared, "the sanitised build prints the same");
+    } else {
+        println!("skipped the sanitiser run: cc cannot build with -fsanitize=address,undefined");
+    }
+
+    if !tool_available("gfortran") {
+        println!("skipped the Fortran example: gfortran is not on the PATH");
+        return;
+    }
+    let f_out = out_dir("fortran");
+    run(Command::new("make")
+        .current_dir(root.join("examples-fortran"))
+        .arg(format!("OUT={}", f_out.display()))
+        .arg(format!(
+            "MDBC_MODULE_SRC={}",
+            root.join("bindings/mdbc_isph.f90").display()
+        ))
+        .arg(format!("MDBC_LIB_DIR={}", lib.display()))
+        .arg("FFLAGS=-std=f2008 -Wall -Werror -O2 -g")
+        .arg("-B"));
+    let fortran = run(&mut Command::new(f_out.join("dambreak-fortran")));
+    assert!(fortran.contains("checks passed"), "{fortran}");
+    assert_same(&probe_lines(&fortran), &c_lines, "Fortran against C");
+}

@@ -1,0 +1,854 @@
+//! The C interface driven from Rust through its exported functions: every failure gives its
+//! documented status and a message, and the handle keeps working afterwards.
+
+use std::ffi::{c_char, CStr};
+use std::ptr::{null, null_mut};
+
+use mdbc_isph::ffi::geometry::*;
+use mdbc_isph::ffi::params::*;
+use mdbc_isph::ffi::solver::*;
+use mdbc_isph::ffi::status::*;
+use mdbc_isph::ffi::*;
+
+const RHO_G: f64 = 1000.0 * 9.81;
+
+/// This thread's last error message.
+fn thread_message() -> String {
+    let mut len = 0usize;
+    let mut buf = vec![0 as c_char; 1024];
+    let s = unsafe { mdbc_last_error_message(buf.as_mut_ptr(), buf.len(), &mut len) };
+    assert_eq!(s, MdbcStatus::Ok);
+    unsafe { CStr::from_ptr(buf.as_ptr()) }
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+fn solver_message(s: *const MdbcSolver) -> String {
+    let mut len = 0usize;
+    let mut buf = vec![0 as c_char; 1024];
+    assert_eq!(
+        unsafe { mdbc_solver_last_error(s, buf.as_mut_ptr(), buf.len(), &mut len) },
+        MdbcStatus::Ok
+    );
+    let m = unsafe { CStr::from_ptr(buf.as_ptr()) }.to_str().unwrap();
+    assert_eq!(m.len(), len);
+    m.to_string()
+}
+
+fn geometry_message(g: *const MdbcGeometry) -> String {
+    let mut len = 0usize;
+    let mut buf = vec![0 as c_char; 1024];
+    assert_eq!(
+        unsafe { mdbc_geometry_last_error(g, buf.as_mut_ptr(), buf.len(), &mut len) },
+        MdbcStatus::Ok
+    );
+    unsafe { CStr::from_ptr(buf.as_ptr()) }
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+/// Asserts `status` and that the thread's message contains `needle`.
+#[track_caller]
+fn expect(status: MdbcStatus, want: MdbcStatus, needle: &str) {
+    assert_eq!(status, want);
+    let m = thread_message();
+    assert!(
+        m.contains(needle),
+        "message {m:?} should mention {needle:?}"
+    );
+}
+
+fn params(dx: f64) -> MdbcParams {
+    let mut p = std::mem::MaybeUninit::<MdbcParams>::uninit();
+    assert_eq!(unsafe { mdbc_params_init(p.as_mut_ptr()) }, MdbcStatus::Ok);
+    let mut p = unsafe { p.assume_init() };
+    p.dx = dx;
+    p
+}
+
+/// A tank `width` wide with water `depth` deep: floor id 1, left wall id 2, right wall id 3.
+fn tank(width: f64, depth: f64) -> *mut MdbcGeometry {
+    let mut g = null_mut();
+    assert_eq!(unsafe { mdbc_geometry_new(&mut g) }, MdbcStatus::Ok);
+    let h = 1.4 * depth;
+    let walls: [(&[f64], i32); 3] = [
+        (&[0.0, 0.0, width, 0.0], 1),
+        (&[0.0, h, 0.0, 0.0], 2),
+        (&[width, 0.0, width, h], 3),
+    ];
+    for (pts, id) in walls {
+        let s = unsafe {
+            mdbc_geometry_add_wall(
+                g,
+                pts.as_ptr(),
+                pts.len() / 2,
+                0,
+                MdbcFluidSide::Left as i32,
+                MdbcWallCondition::NoSlip as i32,
+                MdbcWallMotion::Fixed as i32,
+                id,
+            )
+        };
+        assert_eq!(s, MdbcStatus::Ok, "{}", thread_message());
+    }
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_rectangle(g, 0.0, 0.0, width, depth) },
+        MdbcStatus::Ok
+    );
+    g
+}
+
+fn solver(p: &MdbcParams, g: *const MdbcGeometry) -> *mut MdbcSolver {
+    let mut s = null_mut();
+    let st = unsafe { mdbc_solver_new(p, g, &mut s) };
+    assert_eq!(st, MdbcStatus::Ok, "{}", thread_message());
+    assert!(!s.is_null());
+    s
+}
+
+struct Fields {
+    pos: Vec<f64>,
+    vel: Vec<f64>,
+    p: Vec<f64>,
+    kind: Vec<i32>,
+    fs: Vec<i32>,
+}
+
+fn fields(s: *mut MdbcSolver) -> Fields {
+    let (mut nf, mut nd) = (0usize, 0usize);
+    assert_eq!(
+        unsafe { mdbc_solver_particle_counts(s, &mut nf, &mut nd) },
+        MdbcStatus::Ok
+    );
+    let n = nf + nd;
+    let mut f = Fields {
+        pos: vec![0.0; 2 * n],
+        vel: vec![0.0; 2 * n],
+        p: vec![0.0; n],
+        kind: vec![0; n],
+        fs: vec![0; n],
+    };
+    let mut got = 0usize;
+    let st = unsafe {
+        mdbc_solver_get_fields(
+            s,
+            f.pos.as_mut_ptr(),
+            f.vel.as_mut_ptr(),
+            f.p.as_mut_ptr(),
+            f.kind.as_mut_ptr(),
+            f.fs.as_mut_ptr(),
+            n,
+            &mut got,
+        )
+    };
+    assert_eq!(st, MdbcStatus::Ok);
+    assert_eq!(got, n);
+    f
+}
+
+#[test]
+fn version_matches_the_crate() {
+    let (mut a, mut b, mut c) = (0u32, 0u32, 0u32);
+    assert_eq!(
+        unsafe { mdbc_version(&mut a, &mut b, &mut c) },
+        MdbcStatus::Ok
+    );
+    assert_eq!(format!("{a}.{b}.{c}"), env!("CARGO_PKG_VERSION"));
+    let s = unsafe { CStr::from_ptr(mdbc_version_string()) };
+    assert_eq!(s.to_str().unwrap(), env!("CARGO_PKG_VERSION"));
+    expect(
+        unsafe { mdbc_version(null_mut(), &mut b, &mut c) },
+        MdbcStatus::NullPointer,
+        "major_out",
+    );
+}
+
+#[test]
+fn status_names_cover_every_code() {
+    for s in MdbcStatus::ALL {
+        let name = unsafe { CStr::from_ptr(mdbc_status_name(s as i32)) };
+        assert!(name.to_str().unwrap().starts_with("MDBC_STATUS_"));
+        assert_ne!(name.to_str().unwrap(), "MDBC_STATUS_UNKNOWN");
+    }
+    let name = unsafe { CStr::from_ptr(mdbc_status_name(9999)) };
+    assert_eq!(name.to_str().unwrap(), "MDBC_STATUS_UNKNOWN");
+    assert_eq!(MdbcStatus::Ok as i32, 0);
+    assert_eq!(MdbcStatus::NullPointer as i32, 1);
+    assert_eq!(MdbcStatus::BufferTooSmall as i32, 3);
+    assert_eq!(MdbcStatus::Panic as i32, 8);
+    assert_eq!(MdbcStatus::IoError as i32, 15);
+}
+
+#[test]
+fn params_defaults_and_validation() {
+    let p = params(0.01);
+    assert_eq!(p.dx, 0.01);
+    assert_eq!(p.h_over_dx, 1.3);
+    assert_eq!(p.rho, 1000.0);
+    assert_eq!(p.gravity_y, -9.81);
+    assert_eq!(p.time_stepping, MdbcTimeStepping::Adaptive as i32);
+    assert_eq!(p.ppe_preconditioner, MdbcPreconditioner::Ilu0 as i32);
+    assert_eq!((p.c_cut, p.c_van, p.mirror_includes_dummies), (1, 1, 0));
+    assert_eq!(mdbc_params_size(), std::mem::size_of::<MdbcParams>());
+    assert_eq!(
+        mdbc_step_report_size(),
+        std::mem::size_of::<MdbcStepReport>()
+    );
+    expect(
+        unsafe { mdbc_params_init(null_mut()) },
+        MdbcStatus::NullPointer,
+        "params_out",
+    );
+
+    let g = tank(0.4, 0.2);
+    let mut s = 1usize as *mut MdbcSolver;
+    type Change = Box<dyn Fn(&mut MdbcParams)>;
+    let cases: Vec<(Change, MdbcStatus, &str)> = vec![
+        (
+            Box::new(|p| p.dx = f64::NAN),
+            MdbcStatus::InvalidParameter,
+            "dx",
+        ),
+        (
+            Box::new(|p| p.dx = -0.01),
+            MdbcStatus::InvalidParameter,
+            "dx",
+        ),
+        (
+            Box::new(|p| p.rho = 0.0),
+            MdbcStatus::InvalidParameter,
+            "rho",
+        ),
+        (
+            Box::new(|p| p.nu = -1.0),
+            MdbcStatus::InvalidParameter,
+            "nu",
+        ),
+        (
+            Box::new(|p| p.gravity_x = f64::INFINITY),
+            MdbcStatus::InvalidParameter,
+            "gravity",
+        ),
+        (
+            Box::new(|p| p.cfl = f64::NAN),
+            MdbcStatus::InvalidParameter,
+            "cfl",
+        ),
+        (
+            Box::new(|p| p.n_layers = -2),
+            MdbcStatus::InvalidParameter,
+            "n_layers",
+        ),
+        (
+            Box::new(|p| p.ppe_max_iterations = 0),
+            MdbcStatus::InvalidParameter,
+            "ppe_max_iterations",
+        ),
+        (
+            Box::new(|p| p.time_stepping = 2),
+            MdbcStatus::InvalidArgument,
+            "time_stepping",
+        ),
+        (
+            Box::new(|p| p.ppe_preconditioner = -1),
+            MdbcStatus::InvalidArgument,
+            "ppe_preconditioner",
+        ),
+        (
+            Box::new(|p| p.c_van = 7),
+            MdbcStatus::InvalidArgument,
+            "c_van",
+        ),
+        (
+            Box::new(|p| p.wall_guard = 2),
+            MdbcStatus::InvalidArgument,
+            "wall_guard",
+        ),
+        (
+            Box::new(|p| {
+                p.time_stepping = MdbcTimeStepping::Fixed as i32;
+                p.fixed_dt = 0.0
+            }),
+            MdbcStatus::InvalidParameter,
+            "dt",
+        ),
+    ];
+    for (change, status, needle) in cases {
+        let mut p = params(0.02);
+        change(&mut p);
+        expect(unsafe { mdbc_solver_new(&p, g, &mut s) }, status, needle);
+        assert!(s.is_null(), "a failed constructor writes NULL");
+    }
+    let p = params(0.02);
+    expect(
+        unsafe { mdbc_solver_new(null(), g, &mut s) },
+        MdbcStatus::NullPointer,
+        "params",
+    );
+    expect(
+        unsafe { mdbc_solver_new(&p, null(), &mut s) },
+        MdbcStatus::NullPointer,
+        "geometry",
+    );
+    expect(
+        unsafe { mdbc_solver_new(&p, g, null_mut()) },
+        MdbcStatus::NullPointer,
+        "solver_out",
+    );
+    unsafe { mdbc_geometry_free(g) };
+}
+
+#[test]
+fn geometry_rejects_bad_input_and_keeps_working() {
+    let mut g = null_mut();
+    expect(
+        unsafe { mdbc_geometry_new(null_mut()) },
+        MdbcStatus::NullPointer,
+        "geometry_out",
+    );
+    assert_eq!(unsafe { mdbc_geometry_new(&mut g) }, MdbcStatus::Ok);
+    let pts = [0.0, 0.3, 0.0, 0.0, 0.4, 0.0, 0.4, 0.3];
+    let add = |pts: *const f64, n: usize, closed, side, cond, motion, id| unsafe {
+        mdbc_geometry_add_wall(g, pts, n, closed, side, cond, motion, id)
+    };
+    expect(
+        add(pts.as_ptr(), 4, 0, 2, 0, 0, 1),
+        MdbcStatus::InvalidArgument,
+        "fluid_side",
+    );
+    assert!(geometry_message(g).contains("fluid_side"));
+    expect(
+        add(pts.as_ptr(), 4, 0, 0, -1, 0, 1),
+        MdbcStatus::InvalidArgument,
+        "condition",
+    );
+    expect(
+        add(pts.as_ptr(), 4, 0, 0, 0, 9, 1),
+        MdbcStatus::InvalidArgument,
+        "motion",
+    );
+    expect(
+        add(pts.as_ptr(), 4, 3, 0, 0, 0, 1),
+        MdbcStatus::InvalidArgument,
+        "closed",
+    );
+    expect(
+        add(pts.as_ptr(), 4, 0, 0, 0, 0, -1),
+        MdbcStatus::InvalidArgument,
+        "negative",
+    );
+    expect(
+        add(null(), 4, 0, 0, 0, 0, 1),
+        MdbcStatus::NullPointer,
+        "points_xy",
+    );
+    expect(
+        add(pts.as_ptr(), usize::MAX, 0, 0, 0, 0, 1),
+        MdbcStatus::InvalidArgument,
+        "too large",
+    );
+    let nan = [0.0, f64::NAN, 1.0, 0.0];
+    expect(
+        add(nan.as_ptr(), 2, 0, 0, 0, 0, 1),
+        MdbcStatus::InvalidArgument,
+        "point 0",
+    );
+    expect(
+        unsafe { mdbc_geometry_add_wall(null_mut(), pts.as_ptr(), 4, 0, 0, 0, 0, 1) },
+        MdbcStatus::NullPointer,
+        "geometry",
+    );
+    // The handle still works: a good wall, then the same id again.
+    assert_eq!(add(pts.as_ptr(), 4, 0, 0, 0, 0, 1), MdbcStatus::Ok);
+    expect(
+        add(pts.as_ptr(), 4, 0, 0, 0, 0, 1),
+        MdbcStatus::GeometryError,
+        "already used",
+    );
+
+    expect(
+        unsafe { mdbc_geometry_add_fluid_rectangle(g, 0.0, f64::NAN, 0.4, 0.2) },
+        MdbcStatus::InvalidArgument,
+        "y_min",
+    );
+    expect(
+        unsafe { mdbc_geometry_add_fluid_polygon(g, null(), 3) },
+        MdbcStatus::NullPointer,
+        "points_xy",
+    );
+    expect(
+        unsafe { mdbc_geometry_add_fluid_particles(g, null(), 1) },
+        MdbcStatus::NullPointer,
+        "positions_xy",
+    );
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_particles(g, null(), 0) },
+        MdbcStatus::Ok,
+        "an empty array may be NULL"
+    );
+    // Dummies must name a wall that exists already.
+    let (pos, nrm, d) = ([0.2, -0.01], [0.0, 1.0], [0.01]);
+    expect(
+        unsafe {
+            mdbc_geometry_add_dummy_particles(g, pos.as_ptr(), nrm.as_ptr(), d.as_ptr(), 1, 5)
+        },
+        MdbcStatus::UnknownWall,
+        "add the wall before",
+    );
+    let bad_d = [f64::NAN];
+    expect(
+        unsafe {
+            mdbc_geometry_add_dummy_particles(g, pos.as_ptr(), nrm.as_ptr(), bad_d.as_ptr(), 1, 1)
+        },
+        MdbcStatus::InvalidArgument,
+        "distances[0]",
+    );
+    expect(
+        unsafe { mdbc_geometry_add_dummy_particles(g, pos.as_ptr(), nrm.as_ptr(), null(), 1, 1) },
+        MdbcStatus::NullPointer,
+        "distances",
+    );
+
+    // No fluid yet: the constructor says so; a rectangle outside the walls is a geometry error.
+    let p = params(0.02);
+    let mut s = null_mut();
+    expect(
+        unsafe { mdbc_solver_new(&p, g, &mut s) },
+        MdbcStatus::NoFluid,
+        "no fluid",
+    );
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_rectangle(g, 2.0, 2.0, 3.0, 3.0) },
+        MdbcStatus::Ok
+    );
+    expect(
+        unsafe { mdbc_solver_new(&p, g, &mut s) },
+        MdbcStatus::GeometryError,
+        "fluid region 0",
+    );
+    assert!(s.is_null());
+    unsafe { mdbc_geometry_free(g) };
+    unsafe { mdbc_geometry_free(null_mut()) };
+    unsafe { mdbc_solver_free(null_mut()) };
+}
+
+#[test]
+fn message_buffers_are_length_checked() {
+    expect(
+        unsafe { mdbc_geometry_new(null_mut()) },
+        MdbcStatus::NullPointer,
+        "geometry_out",
+    );
+    let full = thread_message();
+    let mut len = 0usize;
+    // Length query.
+    assert_eq!(
+        unsafe { mdbc_last_error_message(null_mut(), 0, &mut len) },
+        MdbcStatus::BufferTooSmall
+    );
+    assert_eq!(len, full.len());
+    // Short buffer: truncated, NUL-terminated, and the message itself is unchanged.
+    let mut buf = [1 as c_char; 5];
+    assert_eq!(
+        unsafe { mdbc_last_error_message(buf.as_mut_ptr(), buf.len(), &mut len) },
+        MdbcStatus::BufferTooSmall
+    );
+    assert_eq!(buf[4], 0);
+    let part = unsafe { CStr::from_ptr(buf.as_ptr()) }.to_str().unwrap();
+    assert_eq!(part, &full[..4]);
+    assert_eq!(thread_message(), full);
+    assert_eq!(
+        unsafe { mdbc_last_error_message(buf.as_mut_ptr(), 5, null_mut()) },
+        MdbcStatus::NullPointer
+    );
+    assert_eq!(
+        unsafe { mdbc_last_error_message(null_mut(), 5, &mut len) },
+        MdbcStatus::NullPointer
+    );
+    assert_eq!(
+        unsafe { mdbc_solver_last_error(null(), buf.as_mut_ptr(), 5, &mut len) },
+        MdbcStatus::NullPointer
+    );
+}
+
+#[test]
+fn still_tank_through_the_abi() {
+    let (width, depth) = (1.0, 0.5);
+    let g = tank(width, depth);
+    let p = params(0.02);
+    let s = solver(&p, g);
+    unsafe { mdbc_geometry_free(g) };
+
+    let (mut nf, mut nd) = (0usize, 0usize);
+    assert_eq!(
+        unsafe { mdbc_solver_particle_counts(s, &mut nf, &mut nd) },
+        MdbcStatus::Ok
+    );
+    assert_eq!(nf, 50 * 25);
+    assert!(nd > 0);
+    let mut report = MdbcStepReport::default();
+    for k in 1..=4 {
+        let st = unsafe { mdbc_solver_step(s, &mut report) };
+        assert_eq!(st, MdbcStatus::Ok, "{}", solver_message(s));
+        assert!(report.dt > 0.0 && report.ppe_iterations > 0);
+        assert_eq!(report.n_fluid as usize, nf);
+        let mut steps = 0i64;
+        assert_eq!(unsafe { mdbc_solver_steps(s, &mut steps) }, MdbcStatus::Ok);
+        assert_eq!(steps, k);
+    }
+    let mut t = 0.0;
+    assert_eq!(unsafe { mdbc_solver_time(s, &mut t) }, MdbcStatus::Ok);
+    assert_eq!(t, report.time);
+    assert_eq!(
+        unsafe { mdbc_solver_step_with(s, 1e-4, &mut report) },
+        MdbcStatus::Ok
+    );
+    assert!((report.time - (t + 1e-4)).abs() < 1e-15);
+    let mut steps = 0i64;
+    assert_eq!(
+        unsafe { mdbc_solver_advance_to(s, t + 5e-3, &mut report, &mut steps) },
+        MdbcStatus::Ok
+    );
+    assert!(steps >= 1);
+    assert!((report.time - (t + 5e-3)).abs() < 1e-12);
+
+    // Fields: fluid first, kinds and flags in range, water still at rest.
+    let f = fields(s);
+    let n = nf + nd;
+    assert!(f.kind[..nf].iter().all(|&k| k == 0) && f.kind[nf..].iter().all(|&k| k == 1));
+    assert!(f.fs.iter().all(|&x| x == 0 || x == 1) && f.fs[nf..].iter().all(|&x| x == 0));
+    assert!(f.fs.contains(&1));
+    assert!(f.vel.iter().all(|v| v.abs() < 0.05));
+    assert!(f.pos.iter().chain(&f.p).all(|v| v.is_finite()));
+
+    // Probes.
+    let mut pr = 0.0;
+    assert_eq!(
+        unsafe { mdbc_solver_pressure_at(s, 0.5, 0.02, &mut pr) },
+        MdbcStatus::Ok
+    );
+    let hydro = RHO_G * (depth - 0.02);
+    assert!(
+        (pr - hydro).abs() < 0.05 * hydro,
+        "p = {pr}, hydrostatic {hydro}"
+    );
+    expect(
+        unsafe { mdbc_solver_pressure_at(s, 5.0, 5.0, &mut pr) },
+        MdbcStatus::Dry,
+        "dry",
+    );
+    assert!(pr.is_nan());
+    expect(
+        unsafe { mdbc_solver_pressure_at(s, f64::NAN, 0.0, &mut pr) },
+        MdbcStatus::InvalidArgument,
+        "`x`",
+    );
+    let mut eta = 0.0;
+    assert_eq!(
+        unsafe { mdbc_solver_surface_elevation(s, 0.5, &mut eta) },
+        MdbcStatus::Ok
+    );
+    assert!((eta - depth).abs() < p.dx, "eta = {eta}");
+    expect(
+        unsafe { mdbc_solver_surface_elevation(s, 7.0, &mut eta) },
+        MdbcStatus::Dry,
+        "dry",
+    );
+
+    // Forces: the floor carries the water's weight, the left wall the hydrostatic thrust.
+    let (mut fx, mut fy) = (0.0, 0.0);
+    assert_eq!(
+        unsafe { mdbc_solver_wall_force(s, 1, &mut fx, &mut fy) },
+        MdbcStatus::Ok
+    );
+    let weight = RHO_G * depth * width;
+    assert!(
+        (fy + weight).abs() < 0.03 * weight,
+        "floor force {fy}, expected {}",
+        -weight
+    );
+    assert!(fx.abs() < 0.01 * weight, "floor fx {fx}");
+    assert_eq!(
+        unsafe { mdbc_solver_wall_force(s, 2, &mut fx, &mut fy) },
+        MdbcStatus::Ok
+    );
+    let thrust = 0.5 * RHO_G * depth * depth;
+    assert!(
+        (fx + thrust).abs() < 0.06 * thrust,
+        "left wall force {fx}, expected {}",
+        -thrust
+    );
+    assert_eq!(
+        unsafe { mdbc_solver_wall_force(s, 3, &mut fx, &mut fy) },
+        MdbcStatus::Ok
+    );
+    assert!((fx - thrust).abs() < 0.06 * thrust, "right wall force {fx}");
+    expect(
+        unsafe { mdbc_solver_wall_force(s, 4, &mut fx, &mut fy) },
+        MdbcStatus::UnknownWall,
+        "no wall with id 4",
+    );
+    assert!(solver_message(s).contains("no wall with id 4"));
+
+    // Short, NULL and missing buffers.
+    let mut small = Fields {
+        pos: vec![-7.0; 2 * (n - 1)],
+        vel: vec![0.0; 2 * (n - 1)],
+        p: vec![0.0; n - 1],
+        kind: vec![0; n - 1],
+        fs: vec![0; n - 1],
+    };
+    let mut got = 0usize;
+    let st = unsafe {
+        mdbc_solver_get_fields(
+            s,
+            small.pos.as_mut_ptr(),
+            small.vel.as_mut_ptr(),
+            small.p.as_mut_ptr(),
+            small.kind.as_mut_ptr(),
+            small.fs.as_mut_ptr(),
+            n - 1,
+            &mut got,
+        )
+    };
+    expect(
+        st,
+        MdbcStatus::BufferTooSmall,
+        &format!("hold {n} particles"),
+    );
+    assert_eq!(got, n);
+    assert!(small.pos.iter().all(|&v| v == -7.0), "nothing copied");
+    let st = unsafe {
+        mdbc_solver_get_fields(
+            s,
+            small.pos.as_mut_ptr(),
+            small.vel.as_mut_ptr(),
+            null_mut(),
+            small.kind.as_mut_ptr(),
+            small.fs.as_mut_ptr(),
+            n - 1,
+            &mut got,
+        )
+    };
+    expect(st, MdbcStatus::NullPointer, "pressure");
+
+    // Wrong calls: moving a fixed wall, NULL outputs, bad times. The solver is unchanged.
+    expect(
+        unsafe { mdbc_solver_set_wall_velocity(s, 1, 0.1, 0.0) },
+        MdbcStatus::WallNotMovable,
+        "fixed",
+    );
+    expect(
+        unsafe { mdbc_solver_set_wall_velocity(s, 9, 0.1, 0.0) },
+        MdbcStatus::UnknownWall,
+        "9",
+    );
+    expect(
+        unsafe { mdbc_solver_step(s, null_mut()) },
+        MdbcStatus::NullPointer,
+        "report_out",
+    );
+    expect(
+        unsafe { mdbc_solver_step(null_mut(), &mut report) },
+        MdbcStatus::NullPointer,
+        "solver",
+    );
+    expect(
+        unsafe { mdbc_solver_step_with(s, f64::NAN, &mut report) },
+        MdbcStatus::InvalidArgument,
+        "time step",
+    );
+    expect(
+        unsafe { mdbc_solver_step_with(s, -1e-4, &mut report) },
+        MdbcStatus::InvalidArgument,
+        "time step",
+    );
+    expect(
+        unsafe { mdbc_solver_advance_to(s, 0.0, &mut report, &mut steps) },
+        MdbcStatus::InvalidArgument,
+        "behind",
+    );
+    expect(
+        unsafe { mdbc_solver_advance_to(s, f64::NAN, &mut report, &mut steps) },
+        MdbcStatus::InvalidArgument,
+        "t_end",
+    );
+    let after = fields(s);
+    assert_eq!(after.pos, f.pos);
+    assert_eq!(after.p, f.p);
+    let mut t2 = 0.0;
+    assert_eq!(unsafe { mdbc_solver_time(s, &mut t2) }, MdbcStatus::Ok);
+    assert_eq!(t2, report_time(s));
+    assert_eq!(unsafe { mdbc_solver_step(s, &mut report) }, MdbcStatus::Ok);
+
+    // VTK output.
+    let dir = std::env::temp_dir().join(format!("mdbc_ffi_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("tank.vtp");
+    let c_path = std::ffi::CString::new(file.to_str().unwrap()).unwrap();
+    assert_eq!(
+        unsafe { mdbc_solver_write_vtk(s, c_path.as_ptr()) },
+        MdbcStatus::Ok
+    );
+    assert!(std::fs::metadata(&file).unwrap().len() > 0);
+    let missing = std::ffi::CString::new(dir.join("no/such/dir/x.vtp").to_str().unwrap()).unwrap();
+    expect(
+        unsafe { mdbc_solver_write_vtk(s, missing.as_ptr()) },
+        MdbcStatus::IoError,
+        "no/such/dir",
+    );
+    expect(
+        unsafe { mdbc_solver_write_vtk(s, null()) },
+        MdbcStatus::NullPointer,
+        "path",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    unsafe { mdbc_solver_free(s) };
+}
+
+fn report_time(s: *mut MdbcSolver) -> f64 {
+    let mut t = 0.0;
+    assert_eq!(unsafe { mdbc_solver_time(s, &mut t) }, MdbcStatus::Ok);
+    t
+}
+
+#[test]
+fn a_failed_step_leaves_the_solver_as_it_was() {
+    let g = tank(0.4, 0.2);
+    let mut p = params(0.02);
+    p.ppe_max_iterations = 1;
+    p.ppe_tolerance = 1e-14;
+    let s = solver(&p, g);
+    unsafe { mdbc_geometry_free(g) };
+    let before = fields(s);
+    let mut report = MdbcStepReport::default();
+    expect(
+        unsafe { mdbc_solver_step(s, &mut report) },
+        MdbcStatus::PpeNotConverged,
+        "did not converge",
+    );
+    assert!(solver_message(s).contains("did not converge"));
+    let mut steps = -1i64;
+    expect(
+        unsafe { mdbc_solver_advance_to(s, 0.01, &mut report, &mut steps) },
+        MdbcStatus::PpeNotConverged,
+        "did not converge",
+    );
+    assert_eq!(steps, 0);
+    assert_eq!(report, MdbcStepReport::default());
+    let after = fields(s);
+    assert_eq!(before.pos, after.pos);
+    assert_eq!(before.vel, after.vel);
+    assert_eq!(before.p, after.p);
+    assert_eq!(before.fs, after.fs);
+    assert_eq!(report_time(s), 0.0);
+    let mut n = -1i64;
+    assert_eq!(unsafe { mdbc_solver_steps(s, &mut n) }, MdbcStatus::Ok);
+    assert_eq!(n, 0);
+    // The handle still answers.
+    let mut pr = 0.0;
+    assert_eq!(
+        unsafe { mdbc_solver_pressure_at(s, 0.2, 0.1, &mut pr) },
+        MdbcStatus::Ok
+    );
+    unsafe { mdbc_solver_free(s) };
+}
+
+#[test]
+fn a_prescribed_wall_moves_and_feels_the_fluid() {
+    // A piston (id 2) standing on the floor (id 1) at x = 0, a fixed wall at x = 0.4.
+    let mut g = null_mut();
+    assert_eq!(unsafe { mdbc_geometry_new(&mut g) }, MdbcStatus::Ok);
+    let floor = [0.0, 0.0, 0.4, 0.0, 0.4, 0.3];
+    let piston = [0.0, 0.3, 0.0, 0.0];
+    let left = MdbcFluidSide::Left as i32;
+    let noslip = MdbcWallCondition::NoSlip as i32;
+    assert_eq!(
+        unsafe { mdbc_geometry_add_wall(g, floor.as_ptr(), 3, 0, left, noslip, 0, 1) },
+        MdbcStatus::Ok
+    );
+    assert_eq!(
+        unsafe {
+            mdbc_geometry_add_wall(
+                g,
+                piston.as_ptr(),
+                2,
+                0,
+                left,
+                noslip,
+                MdbcWallMotion::Prescribed as i32,
+                2,
+            )
+        },
+        MdbcStatus::Ok
+    );
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_rectangle(g, 0.0, 0.0, 0.4, 0.2) },
+        MdbcStatus::Ok
+    );
+    let s = solver(&params(0.02), g);
+    unsafe { mdbc_geometry_free(g) };
+    expect(
+        unsafe { mdbc_solver_set_wall_velocity(s, 2, f64::NAN, 0.0) },
+        MdbcStatus::InvalidArgument,
+        "vx",
+    );
+    assert_eq!(
+        unsafe { mdbc_solver_set_wall_velocity(s, 2, 0.05, 0.0) },
+        MdbcStatus::Ok
+    );
+    let before = fields(s);
+    let mut report = MdbcStepReport::default();
+    for _ in 0..3 {
+        assert_eq!(
+            unsafe { mdbc_solver_step_with(s, 1e-3, &mut report) },
+            MdbcStatus::Ok,
+            "{}",
+            solver_message(s)
+        );
+    }
+    let after = fields(s);
+    // The piston's dummies (right after the fluid) moved by 3 ms * 0.05 m/s.
+    let moved = (0..before.kind.len())
+        .filter(|&i| {
+            before.kind[i] == 1 && (after.pos[2 * i] - before.pos[2 * i] - 1.5e-4).abs() < 1e-12
+        })
+        .count();
+    assert!(moved > 0);
+    let (mut fx, mut fy) = (0.0, 0.0);
+    assert_eq!(
+        unsafe { mdbc_solver_wall_force(s, 2, &mut fx, &mut fy) },
+        MdbcStatus::Ok
+    );
+    let thrust = 0.5 * RHO_G * 0.2 * 0.2;
+    assert!(
+        fx < -0.5 * thrust,
+        "the water pushes the piston back: fx = {fx}"
+    );
+    unsafe { mdbc_solver_free(s) };
+}
+
+#[test]
+fn two_handles_on_two_threads_match_one_after_the_other() {
+    fn run() -> (Vec<f64>, Vec<f64>) {
+        let g = tank(0.4, 0.2);
+        let s = solver(&params(0.04), g);
+        unsafe { mdbc_geometry_free(g) };
+        let mut report = MdbcStepReport::default();
+        for _ in 0..3 {
+            assert_eq!(unsafe { mdbc_solver_step(s, &mut report) }, MdbcStatus::Ok);
+        }
+        let f = fields(s);
+        unsafe { mdbc_solver_free(s) };
+        (f.pos, f.p)
+    }
+    let first = run();
+    let second = run();
+    assert_eq!(first, second);
+    let a = std::thread::spawn(run);
+    let b = std::thread::spawn(run);
+    assert_eq!(a.join().unwrap(), first);
+    assert_eq!(b.join().unwrap(), first);
+}

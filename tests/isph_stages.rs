@@ -1,0 +1,117 @@
+//! Stages of the time step, each checked alone against a hand-computed or analytic value.
+
+use mdbc_isph::geometry::{generate, presets, GeometryOptions};
+use mdbc_isph::kernel::{Kernel, WendlandC2};
+use mdbc_isph::neighbours::{CellGrid, Pairs};
+use mdbc_isph::operators;
+use mdbc_isph::{Parameters, Solver, Vector};
+
+const DX: f64 = 0.01;
+
+/// Fluid and dummy positions of a still tank 0.3 m wide with 0.2 m of water, and the fluid
+/// particles' neighbour lists over both kinds.
+fn tank() -> (Vec<Vector>, usize, Pairs, WendlandC2) {
+    let g = generate(
+        &presets::still_tank(0.3, 0.2, 0.3),
+        DX,
+        &GeometryOptions::default(),
+    )
+    .expect("valid");
+    let nf = g.fluid.len();
+    let mut pos = g.fluid.clone();
+    pos.extend(g.dummies.iter().map(|d| d.position));
+    let k = WendlandC2::new(1.3 * DX);
+    let grid = CellGrid::build(&pos, k.support());
+    let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
+    (pos, nf, pairs, k)
+}
+
+#[test]
+fn corrected_gradient_reproduces_a_linear_field() {
+    let (pos, nf, pairs, _) = tank();
+    let v = DX * DX;
+    let (l, fallbacks) = operators::correction_matrices(&pairs, v, 0.2);
+    let f: Vec<f64> = pos.iter().map(|r| 3.0 + 2.0 * r.x - 5.0 * r.y).collect();
+    let mut checked = 0;
+    let mut near_wall = 0;
+    let mut worst: f64 = 0.0;
+    for i in 0..nf {
+        // The free surface (top row) is cut by air, not dummies; the correction still holds there
+        // unless it fell back to the identity, which this test counts separately.
+        if l[i] == mdbc_isph::math::Matrix::identity() {
+            continue;
+        }
+        let g = operators::gradient_scalar(&pairs, i, &l[i], v, &f, f[i]);
+        worst = worst.max((g - Vector::new(2.0, -5.0)).norm());
+        checked += 1;
+        if pos[i].y < 0.03 || pos[i].x < 0.03 || pos[i].x > 0.27 {
+            near_wall += 1;
+        }
+    }
+    println!("{checked} particles checked ({near_wall} within 3 dx of a wall), {fallbacks} fallbacks, worst error {worst:.2e}");
+    assert!(checked > nf - 40 && near_wall > 100);
+    // Exact for linear fields: only round-off of sums of ~20 terms of size |grad| remains.
+    assert!(worst < 1e-9 * 5.0, "worst {worst}");
+}
+
+#[test]
+fn morris_laplacian_of_a_quadratic_field() {
+    let (pos, nf, pairs, k) = tank();
+    let v = DX * DX;
+    let eta2 = (0.1 * k.h()).powi(2);
+    let f: Vec<f64> = pos.iter().map(|r| r.x * r.x + r.y * r.y).collect();
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    for i in 0..nf {
+        let r = pos[i];
+        // Full supports only: the Morris operator is not consistent where the support is cut.
+        if r.y > 0.2 - 3.0 * DX {
+            continue;
+        }
+        let lap = operators::laplacian_scalar(&pairs, i, v, eta2, &f, f[i]);
+        worst = worst.max((lap - 4.0).abs() / 4.0);
+        n += 1;
+    }
+    println!("{n} particles, worst relative error {worst:.4}");
+    // The operator replaces 1/r^2 by 1/(r^2 + eta^2) with eta = 0.1 h, which lowers the second
+    // moment by about eta^2 <1/r^2> ~ 1 %; lattice sums add a few tenths of a percent. 2 % bounds
+    // both with room.
+    assert!(worst < 0.02, "worst {worst}");
+}
+
+#[test]
+fn dummy_rows_give_the_hydrostatic_jump() {
+    let params = Parameters {
+        dx: DX,
+        ..Parameters::default()
+    };
+    let rho_g = params.rho * params.gravity.norm();
+    let mut solver = Solver::new(params, &presets::still_tank(0.5, 0.25, 0.4)).expect("valid");
+    for _ in 0..10 {
+        solver.step().expect("step");
+    }
+    let p = solver.particles();
+    let b = solver.boundary();
+    // The free-surface particles hold p = 0 at their centres, dx/2 below the nominal level.
+    let surface = 0.25 - 0.5 * DX;
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    for k in 0..b.len() {
+        let rd = p.position[p.n_fluid + k];
+        // Floor dummies away from the side walls.
+        if !(b.active[k] && b.normal[k].y > 0.999 && rd.x > 0.05 && rd.x < 0.45) {
+            continue;
+        }
+        let expected = rho_g * (surface - rd.y);
+        worst = worst.max((p.pressure[p.n_fluid + k] - expected).abs() / expected);
+        n += 1;
+    }
+    println!(
+        "{n} floor dummies, worst deviation from rho g (eta - y_d): {:.3} %",
+        100.0 * worst
+    );
+    assert!(n >= 3 * 40);
+    // Mirror extrapolation with first-order weights is exact for a linear pressure; what remains
+    // is the fluid's own departure from hydrostatic after ten steps from rest: 1 %.
+    assert!(worst < 0.01, "worst {worst}");
+}

@@ -1,0 +1,130 @@
+//! Paper Fig. 3: water 0.5 m deep at rest in a tank 1 m wide must stay at rest.
+//!
+//! dx = 0.01 m (5,000 fluid particles), 5 s. Checked every step: largest speed below 1 % of
+//! sqrt(g H), every PPE solve converged, no particle through a wall; at the end: floor pressure
+//! within 2 % of rho g H, free surface flat within dx / 2. The same tank with C_van switched off
+//! must do visibly worse, which shows the mechanism matters.
+
+use mdbc_isph::geometry::presets;
+use mdbc_isph::{Parameters, Solver, Vector};
+
+const DEPTH: f64 = 0.5;
+const WIDTH: f64 = 1.0;
+const DX: f64 = 0.01;
+
+struct Run {
+    max_speed: f64,
+    floor_pressure: f64,
+    surface_min: f64,
+    surface_max: f64,
+    crossed: usize,
+}
+
+fn run(c_van: bool, t_end: f64) -> Run {
+    let params = Parameters {
+        dx: DX,
+        c_van,
+        ..Parameters::default()
+    };
+    let tolerance = params.ppe_tolerance;
+    let mut solver =
+        Solver::new(params, &presets::still_tank(WIDTH, DEPTH, 0.7)).expect("valid case");
+    let mut max_speed: f64 = 0.0;
+    let mut crossed = 0;
+    while solver.time() < t_end {
+        let r = match solver.step() {
+            Ok(r) => r,
+            Err(e) => {
+                println!(
+                    "c_van {c_van}: step failed at t = {:.3}: {e}",
+                    solver.time()
+                );
+                max_speed = f64::INFINITY;
+                break;
+            }
+        };
+        assert!(
+            r.ppe_residual <= tolerance,
+            "PPE residual {} at t = {}",
+            r.ppe_residual,
+            r.time
+        );
+        max_speed = max_speed.max(r.max_speed);
+        let p = solver.particles();
+        // Through a wall: a fluid centre beyond the floor or a side wall.
+        crossed = crossed.max(
+            p.position[..p.n_fluid]
+                .iter()
+                .filter(|r| r.y < 0.0 || r.x < 0.0 || r.x > WIDTH)
+                .count(),
+        );
+    }
+    let floor_pressure = solver
+        .pressure_at(Vector::new(0.5 * WIDTH, 0.0))
+        .unwrap_or(f64::NAN);
+    let gauges: Vec<f64> = (1..10)
+        .map(|k| solver.surface_elevation(0.1 * k as f64).unwrap_or(f64::NAN))
+        .collect();
+    Run {
+        max_speed,
+        floor_pressure,
+        surface_min: gauges.iter().copied().fold(f64::INFINITY, f64::min),
+        surface_max: gauges.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        crossed,
+    }
+}
+
+#[test]
+fn still_water_stays_still_for_five_seconds() {
+    let g = 9.81;
+    let r = run(true, 5.0);
+    let rho_g_h = 1000.0 * g * DEPTH;
+    println!(
+        "C_van on, 5 s: max speed {:.2e} m/s ({:.4} % of sqrt(gH)), floor pressure {:.4} rho g H, surface {:.4}..{:.4} m, crossed {}",
+        r.max_speed,
+        100.0 * r.max_speed / (g * DEPTH).sqrt(),
+        r.floor_pressure / rho_g_h,
+        r.surface_min,
+        r.surface_max,
+        r.crossed
+    );
+    assert!(
+        r.max_speed < 0.01 * (g * DEPTH).sqrt(),
+        "max speed {}",
+        r.max_speed
+    );
+    assert!(
+        (r.floor_pressure / rho_g_h - 1.0).abs() < 0.02,
+        "floor {}",
+        r.floor_pressure
+    );
+    assert!(
+        r.surface_max - r.surface_min < 0.5 * DX,
+        "surface {}..{}",
+        r.surface_min,
+        r.surface_max
+    );
+    assert_eq!(r.crossed, 0);
+}
+
+#[test]
+fn still_water_without_c_van_is_worse() {
+    let g = 9.81;
+    let with = run(true, 1.5);
+    let without = run(false, 1.5);
+    println!(
+        "1.5 s: max speed with C_van {:.2e} m/s, without {:.2e} m/s; surface spread with {:.2e} m, without {:.2e} m",
+        with.max_speed,
+        without.max_speed,
+        with.surface_max - with.surface_min,
+        without.surface_max - without.surface_min
+    );
+    // Visibly worse: an order of magnitude faster spurious motion.
+    assert!(
+        without.max_speed > 10.0 * with.max_speed.max(1e-6),
+        "{} vs {}",
+        without.max_speed,
+        with.max_speed
+    );
+    assert!(with.max_speed < 0.01 * (g * DEPTH).sqrt());
+}
