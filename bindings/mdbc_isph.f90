@@ -79,6 +79,8 @@ module mdbc_isph
     integer(c_int32_t) :: wall_guard
     real(c_double) :: volume_error_limit
     integer(c_int32_t) :: clamp_negative_pressure
+    real(c_double) :: shift_velocity_coefficient
+    integer(c_int32_t) :: particle_collisions
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).
@@ -93,6 +95,7 @@ module mdbc_isph
     integer(c_int64_t) :: n_active_dummies
     real(c_double) :: max_speed
     integer(c_int64_t) :: n_wall_guarded
+    integer(c_int64_t) :: n_collisions
   end type mdbc_step_report_t
 
   !> A geometry under construction: walls, fluid regions, explicit particles.

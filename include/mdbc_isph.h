@@ -361,6 +361,14 @@ typedef struct MdbcParams {
    * Clip negative pressures of the PPE solution to zero (0/1). Default 1.
    */
   int32_t clamp_negative_pressure;
+  /**
+   * Velocity-scaled shifting coefficient `A` (>= 0). Default 2.
+   */
+  double shift_velocity_coefficient;
+  /**
+   * Particle collisions closer than dx/2 (0/1). Default 1.
+   */
+  int32_t particle_collisions;
 } MdbcParams;
 
 /**
@@ -407,6 +415,10 @@ typedef struct MdbcStepReport {
    * Fluid particles whose velocity into a wall the wall guard removed this step.
    */
   int64_t n_wall_guarded;
+  /**
+   * Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+   */
+  int64_t n_collisions;
 } MdbcStepReport;
 
 #ifdef __cplusplus

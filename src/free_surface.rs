@@ -1,9 +1,58 @@
-//! Free-surface detection by the divergence of position.
+//! Free-surface detection: the divergence of position, refined by the scan of Marrone et al.
+//! (2010) where the support is only partly cut.
 
-use crate::math::Real;
+use crate::math::{perp, Real, Vector};
+use crate::neighbours::Pairs;
+use rayon::prelude::*;
 
-/// Flags fluid particle `i` as free surface when `div r_i < threshold` (2 inside a full 2D
-/// support; the default threshold 1.5 flags the top row of a still tank and nothing below it).
-pub fn detect(div_r: &[Real], threshold: Real) -> Vec<bool> {
-    div_r.iter().map(|&d| d < threshold).collect()
+/// Above this divergence of position (2 inside a full 2D support) a particle is interior without
+/// further test.
+pub const SCAN_UPPER: Real = 10.0;
+
+/// Flags the free-surface particles.
+///
+/// A particle is on the free surface when `div r_i < threshold` (the default 1.5 flags the top
+/// row of a still tank and nothing below it). Between `threshold` and [`SCAN_UPPER`] its support is
+/// partly empty, and a particle there is on the surface when the umbrella-shaped region outside
+/// it, along the outward normal `n = -grad C / |grad C|`, holds no neighbour (fluid or dummy): no
+/// `j` within `sqrt(2) h` with `|n_perp . r_ji| + |n . r_ji| < h` and `n . r_ji > 0`, and none
+/// farther out within `h` of the point `r_i + h n` (Marrone et al. 2010). This catches the tip of
+/// a surge front on a floor, whose support is a quarter empty and whose divergence of position
+/// the dummies below keep above the threshold.
+pub fn detect(pairs: &Pairs, div_r: &[Real], threshold: Real, h: Real) -> Vec<bool> {
+    (0..div_r.len())
+        .into_par_iter()
+        .map(|i| {
+            let d = div_r[i];
+            if d < threshold {
+                return true;
+            }
+            if d >= SCAN_UPPER {
+                return false;
+            }
+            // grad C_i = sum_j V grad_i W_ij points into the fluid.
+            let mut grad_c = Vector::zeros();
+            for k in pairs.range(i) {
+                grad_c += pairs.gw[k];
+            }
+            let norm = grad_c.norm();
+            if !(norm > 0.0) {
+                return true;
+            }
+            let n = -grad_c / norm;
+            let t = perp(&n);
+            let s2h = std::f64::consts::SQRT_2 * h;
+            let occupied = pairs.range(i).any(|k| {
+                let r_ji = -pairs.rij[k];
+                let r = pairs.r[k];
+                if r < s2h {
+                    let a = n.dot(&r_ji);
+                    a > 0.0 && t.dot(&r_ji).abs() + a < h
+                } else {
+                    (r_ji - n * h).norm() < h
+                }
+            });
+            !occupied
+        })
+        .collect()
 }

@@ -50,10 +50,14 @@ pub struct Parameters {
     /// Free-surface threshold on the divergence of position (2 inside a full 2D support).
     /// Default 1.5.
     pub free_surface_threshold: Real,
-    /// Shifting coefficient `C_shift` of Eq. 9 (<= 0.5). Default 0.02; 0 disables shifting.
-    /// Still water at dx = 0.01 m holds still with 0.02 and drifts into an instability with 0.1
-    /// (the shift does not depend on the velocity, so it acts on water at rest too).
+    /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
+    /// shifting diffusivity. Default 0. The constant form shifts water at rest too: still water
+    /// at dx = 0.01 m drifts into an instability within 2 s at 0.1 and within 5 s at 0.02.
     pub shift_coefficient: Real,
+    /// Velocity-scaled shifting coefficient `A` (Skillen et al. 2013): `A h |v| dt` is added to
+    /// the shifting diffusivity. Default 2; 0 disables it. It vanishes at rest and keeps a moving
+    /// surge front from pairing its particles.
+    pub shift_velocity_coefficient: Real,
     /// Largest shift per step, as a fraction of `dx`. Default 0.05.
     pub shift_max_fraction: Real,
     /// `beta` of C_cut (Eq. 15). Default 0.1.
@@ -71,6 +75,10 @@ pub struct Parameters {
     /// rows into a nearly singular block whose pressures blow up; first-order weights over the
     /// fluid alone reproduce the hydrostatic pressure exactly and keep every dummy row bounded.
     pub mirror_includes_dummies: bool,
+    /// Particle collisions: two fluid particles closer than `dx / 2` that still approach each
+    /// other lose the approaching part of their relative velocity (counted in the step report).
+    /// Default true.
+    pub particle_collisions: bool,
     /// Clip negative pressures of the solution to zero. Default true. Water at a free surface
     /// cannot hold tension; negative solutions appear where a surge front spreads and, left in,
     /// pull its particles into clusters.
@@ -114,7 +122,8 @@ impl Default for Parameters {
                 dt_max: None,
             },
             free_surface_threshold: 1.5,
-            shift_coefficient: 0.02,
+            shift_coefficient: 0.0,
+            shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
             c_cut_beta: 0.1,
             c_cut: true,
@@ -123,6 +132,7 @@ impl Default for Parameters {
             mirror_includes_dummies: false,
             wall_guard: true,
             clamp_negative_pressure: true,
+            particle_collisions: true,
             volume_relaxation: 0.05,
             volume_error_limit: 0.002,
             ppe_tolerance: 1e-8,
@@ -225,6 +235,10 @@ impl Parameters {
                 "must lie in [0, 0.5]",
             ));
         }
+        nonneg(
+            "shift_velocity_coefficient",
+            self.shift_velocity_coefficient,
+        )?;
         nonneg("shift_max_fraction", self.shift_max_fraction)?;
         pos("c_cut_beta", self.c_cut_beta)?;
         if !(self.volume_relaxation.is_finite() && (0.0..=1.0).contains(&self.volume_relaxation)) {

@@ -1,6 +1,12 @@
-//! Particle shifting (Eq. 9, Lind et al. 2012): `dr_i = -C_shift h^2 grad C_i`, with only the
-//! tangential part kept at and just below the free surface, and the velocity carried along by a
-//! first-order Taylor step `v += (grad v) dr`.
+//! Particle shifting (Eq. 9, Lind et al. 2012): `dr_i = -D_i grad C_i`, with only the tangential
+//! part kept at and just below the free surface, and the velocity carried along by a first-order
+//! Taylor step `v += (grad v) dr`.
+//!
+//! `D_i = C_shift h^2 + A h |v_i| dt`: the paper's constant form plus the velocity-scaled form of
+//! Skillen et al. (2013). The constant part acts on water at rest too, so it must stay small for
+//! still water to stay still (0.02); the velocity-scaled part vanishes at rest and keeps moving
+//! particles from pairing, which the pressure gradient of Eq. 3 does not prevent (two particles
+//! of equal pressure exert no force on each other in the difference form).
 
 use crate::kernel::Kernel;
 use crate::math::{Matrix, Real, Vector};
@@ -17,6 +23,9 @@ pub fn shifts<K: Kernel>(
     kernel: &K,
     near_surface: &[bool],
     coefficient: Real,
+    velocity_coefficient: Real,
+    velocities: &[Vector],
+    dt: Real,
     max_shift: Real,
     volume: Real,
 ) -> Vec<Vector> {
@@ -31,7 +40,8 @@ pub fn shifts<K: Kernel>(
                 grad_c += kernel.grad(&d, r);
             }
             grad_c *= volume;
-            let mut dr = -grad_c * (coefficient * h * h);
+            let d = coefficient * h * h + velocity_coefficient * h * velocities[i].norm() * dt;
+            let mut dr = -grad_c * d;
             if near_surface[i] {
                 let g = grad_c.norm();
                 if g > 0.0 {

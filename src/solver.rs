@@ -105,6 +105,8 @@ pub struct StepReport {
     pub max_speed: Real,
     /// Fluid particles whose velocity into a wall the wall guard removed this step.
     pub n_wall_guarded: usize,
+    /// Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+    pub n_collisions: usize,
 }
 
 /// Fields of the fluid and dummy particles, in original order (by id).
@@ -456,7 +458,12 @@ impl Solver {
         let div_r = operators::position_divergence(&pairs, volume);
         let (correction, _) =
             operators::correction_matrices(&pairs, volume, self.params.correction_min_eigenvalue);
-        let free_surface = free_surface::detect(&div_r, self.params.free_surface_threshold);
+        let free_surface = free_surface::detect(
+            &pairs,
+            &div_r,
+            self.params.free_surface_threshold,
+            self.kernel.h(),
+        );
         let surface_distance: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {
@@ -711,8 +718,51 @@ impl Solver {
             }
         }
 
+        // 10c. Particle collisions (as in MPS, Lee et al. 2011): two fluid particles closer than
+        // half a spacing that still approach each other lose the approaching part of their
+        // relative velocity, shared equally (inelastic). The difference-form pressure gradient of
+        // Eq. 3 exerts no force between two particles of equal pressure, so nothing else stops a
+        // pair from collapsing.
+        let mut collided = 0usize;
+        if prm.particle_collisions {
+            let limit = 0.5 * prm.dx;
+            let vel = &particles.velocity;
+            let pos = &particles.position;
+            let kicks: Vec<(Vector, bool)> = (0..nf)
+                .into_par_iter()
+                .map(|i| {
+                    let mut dv = Vector::zeros();
+                    let mut hit = false;
+                    for k in pairs.range(i) {
+                        let j = pairs.j[k] as usize;
+                        if j >= nf {
+                            continue;
+                        }
+                        let d = pos[i] - pos[j];
+                        let r = d.norm();
+                        if r >= limit || r <= 0.0 {
+                            continue;
+                        }
+                        let n = d / r;
+                        let approach = (vel[i] - vel[j]).dot(&n);
+                        if approach < 0.0 {
+                            dv -= n * (0.5 * approach);
+                            hit = true;
+                        }
+                    }
+                    (dv, hit)
+                })
+                .collect();
+            for (i, (dv, hit)) in kicks.into_iter().enumerate() {
+                if hit {
+                    particles.velocity[i] += dv;
+                    collided += 1;
+                }
+            }
+        }
+
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface.
-        if prm.shift_coefficient > 0.0 {
+        if prm.shift_coefficient > 0.0 || prm.shift_velocity_coefficient > 0.0 {
             let near: Vec<bool> = snap
                 .surface_distance
                 .iter()
@@ -724,6 +774,9 @@ impl Solver {
                 &self.kernel,
                 &near,
                 prm.shift_coefficient,
+                prm.shift_velocity_coefficient,
+                &particles.velocity,
+                dt,
                 prm.shift_max_fraction * prm.dx,
                 volume,
             );
@@ -800,6 +853,7 @@ impl Solver {
             n_active_dummies: boundary.active.iter().filter(|&&a| a).count(),
             max_speed: v_max,
             n_wall_guarded: guarded,
+            n_collisions: collided,
         };
         Ok((report, v_max, a_max))
     }

@@ -72,11 +72,32 @@ fn morris_laplacian_of_a_quadratic_field() {
         worst = worst.max((lap - 4.0).abs() / 4.0);
         n += 1;
     }
-    println!("{n} particles, worst relative error {worst:.4}");
-    // The operator replaces 1/r^2 by 1/(r^2 + eta^2) with eta = 0.1 h, which lowers the second
-    // moment by about eta^2 <1/r^2> ~ 1 %; lattice sums add a few tenths of a percent. 2 % bounds
-    // both with room.
-    assert!(worst < 0.02, "worst {worst}");
+    // Second method: the same operator summed by hand over an infinite square lattice of
+    // spacing dx around a particle. It gives 4 * 0.9627: the lattice sum of the kernel's second
+    // moment at h = 1.3 dx falls 2.6 % short of the integral, and eta = 0.1 h removes 1.1 % more.
+    let h = k.h();
+    let mut lattice = 0.0;
+    for a in -4i32..=4 {
+        for b in -4i32..=4 {
+            let r = DX * ((a * a + b * b) as f64).sqrt();
+            if r > 0.0 {
+                lattice += -2.0 * v * r * r * r * k.dw_dr(r) / (r * r + eta2);
+            }
+        }
+    }
+    let expected = lattice;
+    println!("{n} particles, worst relative error {worst:.4}; lattice prediction {:.4}", 1.0 - expected / 4.0);
+    assert!((expected / 4.0 - 0.9627).abs() < 1e-3, "lattice sum {expected}, h = {h}");
+    // Particles of the tank sit on that lattice (dummies included), so the operator must match
+    // the lattice prediction to round-off.
+    for i in 0..nf {
+        if pos[i].y > 0.2 - 3.0 * DX {
+            continue;
+        }
+        let lap = operators::laplacian_scalar(&pairs, i, v, eta2, &f, f[i]);
+        assert!((lap - expected).abs() < 1e-9 * expected, "particle {i}: {lap} vs {expected}");
+    }
+    assert!(worst < 0.04, "worst {worst}");
 }
 
 #[test]

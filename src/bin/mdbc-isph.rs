@@ -29,8 +29,8 @@ SUBCOMMANDS:
 OPTIONS of dambreak and still-water:
     --out DIR                Output directory (required); created if needed.
     --dx M                   Particle spacing in m [default: 0.01].
-    --t-end S                Simulated time in s [dambreak: 0.2, still-water: 5].
-    --frame-interval S       Time between particle frames in s [dambreak: 0.02,
+    --t-end S                Simulated time in s [dambreak: 0.45, still-water: 5].
+    --frame-interval S       Time between particle frames in s [dambreak: 0.01,
                              still-water: 0.1].
     --threads N              Worker threads [default: all cores, or RAYON_NUM_THREADS].
 
@@ -109,7 +109,7 @@ fn run(args: &[String]) -> Result<(), CliError> {
             println!("mdbc-isph {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
-        "dambreak" => simulate_command(dambreak_case(), rest, 0.2, 0.02),
+        "dambreak" => simulate_command(dambreak_case(), rest, 0.45, 0.01),
         "still-water" => simulate_command(still_water_case(), rest, 5.0, 0.1),
         "geometry" => geometry_command(rest),
         other => Err(CliError::Usage(format!("unknown subcommand `{other}`"))),

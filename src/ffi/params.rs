@@ -98,6 +98,10 @@ pub struct MdbcParams {
     pub volume_error_limit: f64,
     /// Clip negative pressures of the PPE solution to zero (0/1). Default 1.
     pub clamp_negative_pressure: i32,
+    /// Velocity-scaled shifting coefficient `A` (>= 0). Default 2.
+    pub shift_velocity_coefficient: f64,
+    /// Particle collisions closer than dx/2 (0/1). Default 1.
+    pub particle_collisions: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -155,6 +159,8 @@ impl From<&Parameters> for MdbcParams {
             wall_guard: p.wall_guard.into(),
             volume_error_limit: p.volume_error_limit,
             clamp_negative_pressure: p.clamp_negative_pressure.into(),
+            shift_velocity_coefficient: p.shift_velocity_coefficient,
+            particle_collisions: p.particle_collisions.into(),
         }
     }
 }
@@ -222,6 +228,8 @@ impl MdbcParams {
                 self.clamp_negative_pressure,
                 "params.clamp_negative_pressure",
             )?,
+            shift_velocity_coefficient: self.shift_velocity_coefficient,
+            particle_collisions: flag(self.particle_collisions, "params.particle_collisions")?,
             ..Parameters::default()
         };
         p.validate()

@@ -36,6 +36,8 @@ pub struct MdbcStepReport {
     pub max_speed: f64,
     /// Fluid particles whose velocity into a wall the wall guard removed this step.
     pub n_wall_guarded: i64,
+    /// Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+    pub n_collisions: i64,
 }
 
 fn c_i64(n: impl TryInto<i64>) -> i64 {
@@ -55,6 +57,7 @@ impl From<&StepReport> for MdbcStepReport {
             n_active_dummies: c_i64(r.n_active_dummies),
             max_speed: r.max_speed,
             n_wall_guarded: c_i64(r.n_wall_guarded),
+            n_collisions: c_i64(r.n_collisions),
         }
     }
 }
