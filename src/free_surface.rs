@@ -5,9 +5,9 @@ use crate::math::{perp, Real, Vector};
 use crate::neighbours::Pairs;
 use rayon::prelude::*;
 
-/// Above this divergence of position (2 inside a full 2D support) a particle is interior without
-/// further test.
-pub const SCAN_UPPER: Real = 10.0;
+/// Above this divergence of position (2 inside a full 2D support) a particle away from walls is
+/// interior without further test.
+pub const SCAN_UPPER: Real = 1.9;
 
 /// Flags the free-surface particles.
 ///
@@ -16,10 +16,18 @@ pub const SCAN_UPPER: Real = 10.0;
 /// partly empty, and a particle there is on the surface when the umbrella-shaped region outside
 /// it, along the outward normal `n = -grad C / |grad C|`, holds no neighbour (fluid or dummy): no
 /// `j` within `sqrt(2) h` with `|n_perp . r_ji| + |n . r_ji| < h` and `n . r_ji > 0`, and none
-/// farther out within `h` of the point `r_i + h n` (Marrone et al. 2010). This catches the tip of
-/// a surge front on a floor, whose support is a quarter empty and whose divergence of position
-/// the dummies below keep above the threshold.
-pub fn detect(pairs: &Pairs, div_r: &[Real], threshold: Real, h: Real) -> Vec<bool> {
+/// farther out within `h` of the point `r_i + h n` (Marrone et al. 2010). Particles with a dummy
+/// neighbour are scanned whatever their divergence of position: the tip of a surge front on a
+/// floor has a quarter of its support empty, but the dummies below keep its divergence of
+/// position near 2. (Scanning every interior particle instead flags some of a disordered bulk.)
+/// `n_fluid` separates fluid (`j < n_fluid`) from dummy neighbours in `pairs`.
+pub fn detect(
+    pairs: &Pairs,
+    div_r: &[Real],
+    threshold: Real,
+    h: Real,
+    n_fluid: usize,
+) -> Vec<bool> {
     (0..div_r.len())
         .into_par_iter()
         .map(|i| {
@@ -27,7 +35,7 @@ pub fn detect(pairs: &Pairs, div_r: &[Real], threshold: Real, h: Real) -> Vec<bo
             if d < threshold {
                 return true;
             }
-            if d >= SCAN_UPPER {
+            if d >= SCAN_UPPER && pairs.range(i).all(|k| (pairs.j[k] as usize) < n_fluid) {
                 return false;
             }
             // grad C_i = sum_j V grad_i W_ij points into the fluid.

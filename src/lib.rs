@@ -3,6 +3,8 @@
 //! Incompressible SPH (ISPH) with modified Dynamic Boundary Conditions (mDBC) at solid walls, for
 //! free-surface water flows in two dimensions, after Simone, Cannata and Fourtakas (2026).
 #![warn(missing_docs)]
+// `!(x > 0.0)` is used on purpose throughout: it is true for NaN, which must fail every check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod corrector;
 pub mod ffi;

@@ -72,9 +72,9 @@ pub fn assemble(
     let n = n_fluid + n_dummy;
     let mut row_of = vec![NO_ROW; n];
     let mut particle_of = Vec::with_capacity(n);
-    for i in 0..n_fluid {
+    for (i, row) in row_of.iter_mut().enumerate().take(n_fluid) {
         if !fluid.free_surface[i] {
-            row_of[i] = particle_of.len() as u32;
+            *row = particle_of.len() as u32;
             particle_of.push(i as u32);
         }
     }

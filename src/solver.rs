@@ -65,7 +65,8 @@ pub enum StepError {
         /// Time at the start of the step.
         time: Real,
     },
-    /// A fluid particle left the domain (the walls' bounding box grown by ten supports).
+    /// A fluid particle left the domain (the bounding box of the walls and particles grown by half
+    /// its larger side, at least ten kernel supports).
     #[error("fluid particle {id} left the domain at ({x:.4}, {y:.4}) m, t = {time:.6} s")]
     LeftDomain {
         /// Particle id.
@@ -197,7 +198,7 @@ impl Solver {
         };
         let boundary = Boundary::new(generated, walls, up);
         let kernel = WendlandC2::new(params.h());
-        // Domain: bounding box of every particle and wall vertex, grown by ten supports.
+        // Domain: bounding box of every particle and wall vertex, grown by a margin.
         let mut lo = Vector::repeat(Real::INFINITY);
         let mut hi = Vector::repeat(Real::NEG_INFINITY);
         for p in particles
@@ -208,7 +209,10 @@ impl Solver {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }
-        let margin = Vector::repeat(10.0 * kernel.support());
+        // Open-topped tanks throw splashes above their walls that fall back in: the margin is half
+        // the box's larger side (at least ten supports), so only a runaway particle leaves.
+        let size = (hi - lo).max();
+        let margin = Vector::repeat((0.5 * size).max(10.0 * kernel.support()));
         // Bound of the adaptive step at rest: the Courant limit at the speed a fall from the
         // column's height would reach.
         let (ymin, ymax) =
@@ -463,6 +467,7 @@ impl Solver {
             &div_r,
             self.params.free_surface_threshold,
             self.kernel.h(),
+            nf,
         );
         let surface_distance: Vec<Real> = (0..nf)
             .into_par_iter()
@@ -693,7 +698,7 @@ impl Solver {
                         }
                         let d = j - nf;
                         let s = (r - boundary.edges[boundary.edge_of[d]]).dot(&boundary.normal[d]);
-                        if best.is_none_or(|(b, _)| s < b) {
+                        if best.map_or(true, |(b, _)| s < b) {
                             best = Some((s, d));
                         }
                     }

@@ -86,8 +86,14 @@ fn morris_laplacian_of_a_quadratic_field() {
         }
     }
     let expected = lattice;
-    println!("{n} particles, worst relative error {worst:.4}; lattice prediction {:.4}", 1.0 - expected / 4.0);
-    assert!((expected / 4.0 - 0.9627).abs() < 1e-3, "lattice sum {expected}, h = {h}");
+    println!(
+        "{n} particles, worst relative error {worst:.4}; lattice prediction {:.4}",
+        1.0 - expected / 4.0
+    );
+    assert!(
+        (expected / 4.0 - 0.9627).abs() < 1e-3,
+        "lattice sum {expected}, h = {h}"
+    );
     // Particles of the tank sit on that lattice (dummies included), so the operator must match
     // the lattice prediction to round-off.
     for i in 0..nf {
@@ -95,7 +101,10 @@ fn morris_laplacian_of_a_quadratic_field() {
             continue;
         }
         let lap = operators::laplacian_scalar(&pairs, i, v, eta2, &f, f[i]);
-        assert!((lap - expected).abs() < 1e-9 * expected, "particle {i}: {lap} vs {expected}");
+        assert!(
+            (lap - expected).abs() < 1e-9 * expected,
+            "particle {i}: {lap} vs {expected}"
+        );
     }
     assert!(worst < 0.04, "worst {worst}");
 }

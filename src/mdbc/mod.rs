@@ -245,7 +245,6 @@ impl Boundary {
     /// free-surface particles (1 for the others), `d_w` the particle's distance to the nearest
     /// wall. The normalisation leaves C_cut out on purpose: otherwise it would cancel for a lone
     /// particle, which is the case it exists for.
-
     #[allow(clippy::too_many_arguments)]
     pub fn edge_velocities(
         &self,
@@ -322,11 +321,11 @@ impl Boundary {
 
     /// Moves the dummies, mirrors and edges of prescribed walls by `velocity * dt`.
     pub fn move_walls(&mut self, dummy_positions: &mut [Vector], dt: Real) {
-        for k in 0..self.len() {
+        for (k, position) in dummy_positions.iter_mut().enumerate().take(self.len()) {
             let w = &self.walls[self.wall_of[k]];
             if w.motion == WallMotion::Prescribed {
                 let d = w.velocity * dt;
-                dummy_positions[k] += d;
+                *position += d;
                 self.mirror[k] += d;
             }
         }

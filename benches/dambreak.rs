@@ -1,0 +1,78 @@
+//! Cost of the time step on the Lobovsky et al. (2014) dam break.
+//!
+//! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]` prints one table
+//! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
+//! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores).
+
+use mdbc_isph::geometry::presets;
+use mdbc_isph::{Parameters, Solver};
+use std::time::Instant;
+
+fn arg(args: &[String], name: &str) -> Option<String> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dx: f64 = arg(&args, "--dx")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.005);
+    let t_end: f64 = arg(&args, "--t-end")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.2);
+    if let Some(n) = arg(&args, "--threads").and_then(|s| s.parse::<usize>().ok()) {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .expect("thread pool");
+    }
+    let params = Parameters {
+        dx,
+        ..Parameters::default()
+    };
+    let mut solver = Solver::new(params, &presets::lobovsky_tank()).expect("valid case");
+    let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
+    let mut times = Vec::new();
+    let mut iterations = Vec::new();
+    let start = Instant::now();
+    let mut failure = None;
+    while solver.time() < t_end {
+        let t0 = Instant::now();
+        match solver.step() {
+            Ok(r) => {
+                times.push(t0.elapsed().as_secs_f64());
+                iterations.push(r.ppe_iterations as f64);
+            }
+            Err(e) => {
+                failure = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    let it_mean = iterations.iter().sum::<f64>() / iterations.len().max(1) as f64;
+    let it_max = iterations.iter().copied().fold(0.0, f64::max);
+    let per_sim_second = wall / solver.time().max(1e-12);
+    println!("| dx (m) | fluid | dummies | threads | simulated (s) | steps | median ms/step | mean ms/step | PPE it. mean | PPE it. max | wall s per simulated s | paper s per simulated s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {dx} | {nf} | {nd} | {} | {:.3} | {} | {:.2} | {:.2} | {:.1} | {} | {:.1} | 7200 (8 cores) |",
+        rayon::current_num_threads(),
+        solver.time(),
+        times.len(),
+        1e3 * median,
+        1e3 * mean,
+        it_mean,
+        it_max,
+        per_sim_second
+    );
+    if let Some(e) = failure {
+        println!("stopped early: {e}");
+    }
+}
