@@ -51,13 +51,13 @@ install -d "$prefix/include" "$prefix/lib/pkgconfig" "$prefix/share/mdbc_isph/fo
 install -m 644 "$root/include/mdbc_isph.h" "$prefix/include/"
 install -m 644 "$lib_dir/libmdbc_isph.a" "$prefix/lib/"
 install -m 755 "$lib_dir/libmdbc_isph.so" "$prefix/lib/"
-install -m 644 "$root/bindings/mdbc_isph.f90" "$prefix/share/mdbc_isph/fortran/"
+install -m 644 "$root/bindings/fortran/mdbc_isph.f90" "$prefix/share/mdbc_isph/fortran/"
 
 fc="${FC:-gfortran}"
 if command -v "$fc" >/dev/null 2>&1; then
     work="$(mktemp -d)"
     trap 'rm -rf "$work"' EXIT
-    "$fc" -std=f2008 -c "$root/bindings/mdbc_isph.f90" -J "$work" -o "$work/mdbc_isph.o"
+    "$fc" -std=f2008 -c "$root/bindings/fortran/mdbc_isph.f90" -J "$work" -o "$work/mdbc_isph.o"
     install -m 644 "$work/mdbc_isph.mod" "$prefix/include/"
 else
     echo "install.sh: $fc not found; installed the Fortran module source only" >&2

@@ -1,8 +1,11 @@
-# Builds the dam-break example against an installed mdbc_isph (found with pkg-config) or against
+# Builds the C programs against an installed mdbc_isph (found with pkg-config) or against
 # explicit MDBC_INCLUDE_DIR and MDBC_LIB_DIR (a cargo target directory, for instance):
-#   make                      # both programs, with pkg-config
+#   make                      # every program, with pkg-config
 #   make MDBC_INCLUDE_DIR=../include MDBC_LIB_DIR=../target/release
-# dambreak-shared links libmdbc_isph.so, dambreak-static libmdbc_isph.a.
+# PROG-shared links libmdbc_isph.so, PROG-static libmdbc_isph.a, for PROG in
+#   dambreak   the dam break of Lobovsky et al. (2014)
+#   coupling   a host loop driving a paddle and reading back the force on it
+#   api_test   every function of the C interface, with bad input for each
 
 CC ?= cc
 CFLAGS ?= -std=c11 -O2 -g -Wall -Wextra -Wpedantic -Werror
@@ -21,17 +24,20 @@ endif
 # What the Rust standard library needs from the system when linked statically.
 STATIC_DEPS = -lpthread -ldl -lm -lgcc_s -lc
 
-all: $(OUT)/dambreak-shared $(OUT)/dambreak-static
+PROGRAMS = dambreak coupling api_test
+BINARIES = $(foreach p,$(PROGRAMS),$(OUT)/$(p)-shared $(OUT)/$(p)-static)
 
-$(OUT)/dambreak-shared: dambreak.c
+all: $(BINARIES)
+
+$(OUT)/%-shared: %.c
 	@mkdir -p $(OUT)
 	$(CC) $(CFLAGS) $(MDBC_CFLAGS) -o $@ $< $(MDBC_LIBS) -lm
 
-$(OUT)/dambreak-static: dambreak.c
+$(OUT)/%-static: %.c
 	@mkdir -p $(OUT)
 	$(CC) $(CFLAGS) $(MDBC_CFLAGS) -o $@ $< $(MDBC_STATIC) $(STATIC_DEPS)
 
 clean:
-	rm -f $(OUT)/dambreak-shared $(OUT)/dambreak-static
+	rm -f $(BINARIES)
 
 .PHONY: all clean

@@ -1,7 +1,7 @@
-# Builds the Fortran dam-break example: compiles the module source bindings/mdbc_isph.f90 (or
-# the installed one) and links libmdbc_isph.
+# Builds the Fortran dam-break example: compiles the module source
+# bindings/fortran/mdbc_isph.f90 (or the installed one) and links libmdbc_isph.
 #   make                      # with pkg-config (installed library and module source)
-#   make MDBC_MODULE_SRC=../bindings/mdbc_isph.f90 MDBC_LIB_DIR=../target/release
+#   make MDBC_MODULE_SRC=../bindings/fortran/mdbc_isph.f90 MDBC_LIB_DIR=../target/release
 
 ifeq ($(origin FC),default)
 FC = gfortran

@@ -252,7 +252,9 @@ impl Solver {
             domain: (lo - margin, hi + margin),
             up,
         };
-        let snap = solver.snapshot(&solver.particles.clone(), &mut solver.boundary.clone());
+        let mut boundary = solver.boundary.clone();
+        let snap = solver.snapshot(&solver.particles.clone(), &mut boundary);
+        solver.boundary = boundary;
         solver.particles.kernel_sum_ref = snap.kernel_sum.clone();
         solver.particles.surface_distance_ref = snap.surface_distance.clone();
         solver.particles.free_surface = snap.free_surface.clone();

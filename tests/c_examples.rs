@@ -1,7 +1,8 @@
-//! Builds the C example with `-Wall -Wextra -Wpedantic -Werror` against the shared and the static
-//! library (and once under AddressSanitizer and UBSan), runs them, and builds and runs the Fortran
-//! example when `gfortran` is on the PATH; the C, Fortran and Rust runs must print the same probe
-//! values.
+//! Builds the C programs (the dam break, the coupling loop and the API test) with
+//! `-Wall -Wextra -Wpedantic -Werror` against the shared and the static library (and once under
+//! AddressSanitizer and UBSan), runs them, and builds and runs the Fortran example when
+//! `gfortran` is on the PATH; the C, Fortran and Rust dam breaks must print the same probe values.
+//! A further test checks that the API test calls every function the header declares.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -159,25 +160,43 @@ fn c_and_fortran_examples_build_run_and_agree() {
     let c_lines = probe_lines(&shared);
     assert_same(&c_lines, &rust_probes(), "C against Rust");
 
+    // The coupling loop and the API test (which writes and removes a file in its directory).
+    let mut outputs = vec![("dambreak", shared.clone())];
+    for prog in ["coupling", "api_test"] {
+        let shared = run(Command::new(c_out.join(format!("{prog}-shared"))).current_dir(&c_out));
+        let stat = run(Command::new(c_out.join(format!("{prog}-static"))).current_dir(&c_out));
+        assert!(shared.contains("checks passed"), "{prog}: {shared}");
+        assert_eq!(
+            shared, stat,
+            "{prog}: shared and static builds print the same"
+        );
+        outputs.push((prog, shared));
+    }
+
     // AddressSanitizer and UBSan (LeakSanitizer runs at exit).
-    let asan = c_out.join("dambreak-asan");
-    let built = Command::new("cc")
-        .args(["-std=c11", "-O1", "-g", "-fno-omit-frame-pointer"])
-        .args(["-fsanitize=address,undefined", "-fno-sanitize-recover=all"])
-        .args(["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-I"])
-        .arg(&include)
-        .arg("-o")
-        .arg(&asan)
-        .arg(root.join("examples-c/dambreak.c"))
-        .arg(lib.join("libmdbc_isph.a"))
-        .args(["-lpthread", "-ldl", "-lm"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if built {
-        let out = run(&mut Command::new(&asan));
-        assert_eq!(out, shared, "the sanitised build prints the same");
-    } else {
-        println!("skipped the sanitiser run: cc cannot build with -fsanitize=address,undefined");
+    for (prog, expected) in &outputs {
+        let asan = c_out.join(format!("{prog}-asan"));
+        let built = Command::new("cc")
+            .args(["-std=c11", "-O1", "-g", "-fno-omit-frame-pointer"])
+            .args(["-fsanitize=address,undefined", "-fno-sanitize-recover=all"])
+            .args(["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-I"])
+            .arg(&include)
+            .arg("-o")
+            .arg(&asan)
+            .arg(root.join(format!("examples-c/{prog}.c")))
+            .arg(lib.join("libmdbc_isph.a"))
+            .args(["-lpthread", "-ldl", "-lm"])
+            .status()
+            .is_ok_and(|s| s.success());
+        if built {
+            let out = run(Command::new(&asan).current_dir(&c_out));
+            assert_eq!(
+                &out, expected,
+                "{prog}: the sanitised build prints the same"
+            );
+        } else {
+            println!("skipped the sanitiser run of {prog}: cc cannot build with -fsanitize");
+        }
     }
 
     if !tool_available("gfortran") {
@@ -190,7 +209,7 @@ fn c_and_fortran_examples_build_run_and_agree() {
         .arg(format!("OUT={}", f_out.display()))
         .arg(format!(
             "MDBC_MODULE_SRC={}",
-            root.join("bindings/mdbc_isph.f90").display()
+            root.join("bindings/fortran/mdbc_isph.f90").display()
         ))
         .arg(format!("MDBC_LIB_DIR={}", lib.display()))
         .arg("FFLAGS=-std=f2008 -Wall -Werror -O2 -g")
@@ -198,4 +217,44 @@ fn c_and_fortran_examples_build_run_and_agree() {
     let fortran = run(&mut Command::new(f_out.join("dambreak-fortran")));
     assert!(fortran.contains("checks passed"), "{fortran}");
     assert_same(&probe_lines(&fortran), &c_lines, "Fortran against C");
+}
+
+/// The names of the functions the header declares.
+fn header_functions(header: &str) -> Vec<String> {
+    let mut names: Vec<String> = header
+        .lines()
+        .filter(|l| !l.starts_with(' ') && !l.starts_with('/') && !l.starts_with('#'))
+        .filter_map(|l| {
+            let start = l.find("mdbc_")?;
+            let rest = &l[start..];
+            let end = rest.find('(')?;
+            let name = &rest[..end];
+            name.bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
+                .then(|| name.to_string())
+        })
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+}
+
+#[test]
+fn the_api_test_calls_every_function_of_the_header() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let header = std::fs::read_to_string(root.join("include/mdbc_isph.h")).unwrap();
+    let api_test = std::fs::read_to_string(root.join("examples-c/api_test.c")).unwrap();
+    let functions = header_functions(&header);
+    assert!(
+        functions.len() >= 30 && functions.iter().any(|f| f == "mdbc_solver_wall_force"),
+        "the header parser found {functions:?}"
+    );
+    let missing: Vec<&String> = functions
+        .iter()
+        .filter(|f| !api_test.contains(&format!("{f}(")))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "examples-c/api_test.c does not call {missing:?}"
+    );
 }

@@ -147,7 +147,7 @@ fn fortran_type_fields(source: &str, name: &str) -> Vec<String> {
 #[test]
 fn fortran_module_matches_the_header() {
     let header = read(&header_path());
-    let fortran = read(&root().join("bindings").join("mdbc_isph.f90"));
+    let fortran = read(&root().join("bindings/fortran/mdbc_isph.f90"));
     let lower = fortran.to_lowercase();
     for f in header_functions(&header) {
         assert!(

@@ -145,3 +145,119 @@ fn dummy_rows_give_the_hydrostatic_jump() {
     // is the fluid's own departure from hydrostatic after ten steps from rest: 1 %.
     assert!(worst < 0.01, "worst {worst}");
 }
+
+#[test]
+fn free_surface_of_a_still_tank_is_its_top_row() {
+    let solver = Solver::new(
+        Parameters {
+            dx: DX,
+            ..Parameters::default()
+        },
+        &presets::still_tank(1.0, 0.5, 0.7),
+    )
+    .expect("valid");
+    let p = solver.particles();
+    let top = 0.5 - 0.5 * DX;
+    let mut flagged_top = 0;
+    for i in 0..p.n_fluid {
+        let on_top = (p.position[i].y - top).abs() < 1e-9;
+        assert_eq!(p.free_surface[i], on_top, "particle at {:?}", p.position[i]);
+        flagged_top += on_top as usize;
+    }
+    // 1 m wide at dx = 0.01 m: a top row of 100 particles, and nothing else.
+    assert_eq!(flagged_top, 100);
+}
+
+#[test]
+fn dummy_velocities_follow_the_wall_condition() {
+    use mdbc_isph::geometry::{WallCondition, WallMotion};
+    use mdbc_isph::mdbc::Boundary;
+    let mut geometry = presets::still_tank(0.3, 0.2, 0.3);
+    let generated = generate(&geometry, DX, &GeometryOptions::default()).expect("valid");
+    for (condition, motion) in [
+        (WallCondition::NoSlip, WallMotion::Fixed),
+        (WallCondition::FreeSlip, WallMotion::Fixed),
+        (WallCondition::NoSlip, WallMotion::Prescribed),
+        (WallCondition::FreeSlip, WallMotion::Prescribed),
+    ] {
+        geometry.walls[0].condition = condition;
+        geometry.walls[0].motion = motion;
+        let mut b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+        let vw = if motion == WallMotion::Prescribed {
+            Vector::new(0.3, -0.1)
+        } else {
+            Vector::zeros()
+        };
+        b.walls[0].velocity = vw;
+        let vm: Vec<Vector> = (0..b.len())
+            .map(|k| Vector::new(1.0 + k as f64 * 1e-3, 0.5))
+            .collect();
+        let vd = b.dummy_velocities(&vm);
+        for k in 0..b.len() {
+            let n = b.normal[k];
+            let t = Vector::new(-n.y, n.x);
+            let (rel_m, rel_d) = (vm[k] - vw, vd[k] - vw);
+            match condition {
+                // Eq. 10 relative to the wall: v_d - v_w = -(v_m - v_w).
+                WallCondition::NoSlip => assert!((rel_d + rel_m).norm() < 1e-12),
+                // Eq. 11: tangential kept, normal reflected.
+                WallCondition::FreeSlip => {
+                    assert!((rel_d.dot(&t) - rel_m.dot(&t)).abs() < 1e-12);
+                    assert!((rel_d.dot(&n) + rel_m.dot(&n)).abs() < 1e-12);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_failed_step_leaves_the_state_as_it_was() {
+    let params = Parameters {
+        dx: 0.02,
+        ppe_max_iterations: 1,
+        ..Parameters::default()
+    };
+    let mut solver = Solver::new(params, &presets::lobovsky_tank()).expect("valid");
+    let before = solver.fields();
+    let err = solver
+        .step()
+        .expect_err("one Krylov iteration cannot reach 1e-8");
+    println!("{err}");
+    assert!(matches!(err, mdbc_isph::StepError::Ppe { .. }));
+    assert_eq!(solver.fields(), before);
+    assert_eq!(solver.time(), 0.0);
+    assert_eq!(solver.steps(), 0);
+    assert!(matches!(
+        solver.step_with(f64::NAN),
+        Err(mdbc_isph::StepError::InvalidTimeStep(_))
+    ));
+}
+
+#[test]
+fn parameters_are_validated() {
+    let bad = [
+        Parameters {
+            dx: 0.0,
+            ..Parameters::default()
+        },
+        Parameters {
+            dx: f64::NAN,
+            ..Parameters::default()
+        },
+        Parameters {
+            shift_coefficient: 0.7,
+            ..Parameters::default()
+        },
+        Parameters {
+            ppe_tolerance: 2.0,
+            ..Parameters::default()
+        },
+    ];
+    let names = ["dx", "dx", "shift_coefficient", "ppe_tolerance"];
+    for (p, name) in bad.iter().zip(names) {
+        let e = p.validate().expect_err("invalid");
+        assert_eq!(e.name, name);
+        assert!(Solver::new(p.clone(), &presets::still_tank(0.2, 0.1, 0.2)).is_err());
+    }
+    assert!(Parameters::default().validate().is_ok());
+}
