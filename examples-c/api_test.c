@@ -2,7 +2,8 @@
  * Calls every function of the mdbc_isph C interface, with bad input wherever it applies: a NULL
  * handle, a NULL buffer or output, a buffer too short, NaN, infinite or negative arguments and
  * parameters, enum and flag integers with no meaning, a wall id that does not exist, a wall id
- * used twice, and a geometry the constructor rejects. Each failing call must give its documented
+ * used twice, a geometry the constructor rejects, a solver used before its geometry is set and a
+ * geometry set twice. Each failing call must give its documented
  * status and leave a non-empty message on the thread (and, for a call on a live handle, on the
  * handle); after the bad calls the handles must still work (a wall is added, a step succeeds).
  *
@@ -118,6 +119,9 @@ static void test_status_names(void) {
     CHECK(strcmp(mdbc_status_name(MDBC_STATUS_OK), "MDBC_STATUS_OK") == 0);
     CHECK(strcmp(mdbc_status_name(MDBC_STATUS_NULL_POINTER), "MDBC_STATUS_NULL_POINTER") == 0);
     CHECK(strcmp(mdbc_status_name(MDBC_STATUS_IO_ERROR), "MDBC_STATUS_IO_ERROR") == 0);
+    CHECK(strcmp(mdbc_status_name(MDBC_STATUS_NO_GEOMETRY), "MDBC_STATUS_NO_GEOMETRY") == 0);
+    CHECK(strcmp(mdbc_status_name(MDBC_STATUS_GEOMETRY_ALREADY_SET),
+                 "MDBC_STATUS_GEOMETRY_ALREADY_SET") == 0);
     CHECK(strcmp(mdbc_status_name(-1), "MDBC_STATUS_UNKNOWN") == 0);
     CHECK(strcmp(mdbc_status_name(1000), "MDBC_STATUS_UNKNOWN") == 0);
     CHECK(strcmp(mdbc_status_name(INT32_MIN), "MDBC_STATUS_UNKNOWN") == 0);
@@ -325,6 +329,101 @@ static void check_steps(MdbcSolver *s) {
     CHECK(isfinite(r.ppe_residual) && isfinite(r.max_speed));
 }
 
+/*
+ * The two-call construction: mdbc_solver_create, then mdbc_solver_set_geometry. Bad input for
+ * both, every solver function before the geometry, a rejected geometry then a good one, a
+ * geometry set twice. `g` is the good tank geometry, with fluid.
+ */
+static void test_create_then_set_geometry(const MdbcParams *good, const MdbcGeometry *g) {
+    MdbcSolver *s = NULL;
+    MdbcParams p;
+    MdbcGeometry *dry = NULL, *outside = NULL;
+    MdbcStepReport r;
+    const double tank[] = {0.0, 0.0, 0.4, 0.0, 0.4, 0.3};
+    double pos[2], vel[2], prs[1], value = 0.0, fx = 0.0, fy = 0.0;
+    int32_t kind[1], fs[1];
+    int64_t steps = -1;
+    size_t n_fluid = 0, n_dummy = 0, n = 0;
+    double t_before = -1.0, t_after = -1.0;
+
+    /* create: NULL arguments and bad parameters; the output is NULL after a failure. */
+    EXPECT(mdbc_solver_create(NULL, &s), MDBC_STATUS_NULL_POINTER);
+    CHECK(s == NULL);
+    EXPECT(mdbc_solver_create(good, NULL), MDBC_STATUS_NULL_POINTER);
+    p = *good;
+    p.dx = NAN;
+    s = (MdbcSolver *)&p; /* a stale value the failed call must overwrite with NULL */
+    EXPECT(mdbc_solver_create(&p, &s), MDBC_STATUS_INVALID_PARAMETER);
+    CHECK(s == NULL);
+    CHECK(thread_message_contains("dx"));
+    p = *good;
+    p.time_stepping = 7;
+    EXPECT(mdbc_solver_create(&p, &s), MDBC_STATUS_INVALID_ARGUMENT);
+    CHECK(s == NULL);
+    EXPECT(mdbc_solver_create(good, &s), MDBC_STATUS_OK);
+    CHECK(s != NULL);
+
+    /* Every solver function before the geometry. */
+    memset(&r, 0, sizeof r);
+    EXPECT_S(s, mdbc_solver_step(s, &r), MDBC_STATUS_NO_GEOMETRY);
+    CHECK(thread_message_contains("geometry"));
+    EXPECT_S(s, mdbc_solver_step_with(s, 1e-3, &r), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_advance_to(s, 0.01, &r, &steps), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_time(s, &value), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_steps(s, &steps), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_particle_counts(s, &n_fluid, &n_dummy), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_get_fields(s, pos, vel, prs, kind, fs, 1, &n),
+             MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_pressure_at(s, 0.1, 0.01, &value), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_surface_elevation(s, 0.2, &value), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_set_wall_velocity(s, PADDLE_ID, 0.1, 0.0), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_wall_force(s, TANK_ID, &fx, &fy), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_write_vtk(s, "api_test_unset.vtp"), MDBC_STATUS_NO_GEOMETRY);
+
+    /* set_geometry: NULL handle, NULL geometry. */
+    EXPECT(mdbc_solver_set_geometry(NULL, g), MDBC_STATUS_NULL_POINTER);
+    EXPECT_S(s, mdbc_solver_set_geometry(s, NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT_S(s, mdbc_solver_step(s, &r), MDBC_STATUS_NO_GEOMETRY);
+
+    /* Rejected geometries leave the handle without one, ready for another try. */
+    EXPECT(mdbc_geometry_new(&dry), MDBC_STATUS_OK);
+    EXPECT(mdbc_geometry_add_wall(dry, tank, 3, 0, 0, 0, 0, TANK_ID), MDBC_STATUS_OK);
+    EXPECT_S(s, mdbc_solver_set_geometry(s, dry), MDBC_STATUS_NO_FLUID);
+    EXPECT_S(s, mdbc_solver_time(s, &value), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT(mdbc_geometry_new(&outside), MDBC_STATUS_OK);
+    EXPECT(mdbc_geometry_add_wall(outside, tank, 3, 0, 0, 0, 0, TANK_ID), MDBC_STATUS_OK);
+    EXPECT(mdbc_geometry_add_fluid_rectangle(outside, 2.0, 2.0, 3.0, 3.0), MDBC_STATUS_OK);
+    EXPECT_S(s, mdbc_solver_set_geometry(s, outside), MDBC_STATUS_GEOMETRY_ERROR);
+    EXPECT_S(s, mdbc_solver_step(s, &r), MDBC_STATUS_NO_GEOMETRY);
+
+    /* The good geometry, then steps. */
+    EXPECT(mdbc_solver_set_geometry(s, g), MDBC_STATUS_OK);
+    EXPECT(mdbc_solver_particle_counts(s, &n_fluid, &n_dummy), MDBC_STATUS_OK);
+    CHECK(n_fluid > 0 && n_dummy > 0);
+    check_steps(s);
+
+    /* A second geometry is refused and the solver is untouched. */
+    EXPECT(mdbc_solver_time(s, &t_before), MDBC_STATUS_OK);
+    EXPECT_S(s, mdbc_solver_set_geometry(s, g), MDBC_STATUS_GEOMETRY_ALREADY_SET);
+    CHECK(thread_message_contains("already"));
+    EXPECT_S(s, mdbc_solver_set_geometry(s, outside), MDBC_STATUS_GEOMETRY_ALREADY_SET);
+    EXPECT_S(s, mdbc_solver_set_geometry(s, NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT(mdbc_solver_time(s, &t_after), MDBC_STATUS_OK);
+    CHECK(t_after == t_before);
+    EXPECT(mdbc_solver_steps(s, &steps), MDBC_STATUS_OK);
+    CHECK(steps == 1);
+    {
+        size_t nf2 = 0, nd2 = 0;
+        EXPECT(mdbc_solver_particle_counts(s, &nf2, &nd2), MDBC_STATUS_OK);
+        CHECK(nf2 == n_fluid && nd2 == n_dummy);
+    }
+    check_steps(s);
+
+    mdbc_geometry_free(dry);
+    mdbc_geometry_free(outside);
+    mdbc_solver_free(s);
+}
+
 static void test_solver(MdbcSolver *s) {
     MdbcStepReport r;
     size_t n_fluid = 0, n_dummy = 0, n = 0, got = 0;
@@ -502,6 +601,7 @@ int main(void) {
     /* The geometry was copied: a second solver from the same geometry, freed straight away. */
     EXPECT(mdbc_solver_new(&params, g, &twin), MDBC_STATUS_OK);
     mdbc_solver_free(twin);
+    test_create_then_set_geometry(&params, g);
     mdbc_geometry_free(g);
     test_solver(s);
     mdbc_solver_free(s);

@@ -34,9 +34,25 @@ program dambreak
   call geometry%add_wall(tank, .false., MDBC_FLUID_SIDE_LEFT, MDBC_WALL_CONDITION_NO_SLIP, &
                          MDBC_WALL_MOTION_FIXED, tank_id)
   call geometry%add_fluid_rectangle(0.0_c_double, 0.0_c_double, 0.6_c_double, 0.3_c_double)
-  call solver%create(params, geometry, stat, errmsg)
+  ! The solver in two calls: parameters first, then the geometry (copied), which it takes once.
+  call solver%create(params, stat=stat, errmsg=errmsg)
   if (stat /= MDBC_STATUS_OK) then
     write (error_unit, '(a)') 'dambreak: '//errmsg
+    error stop 1
+  end if
+  call solver%step(step_report, stat, errmsg)
+  if (stat /= MDBC_STATUS_NO_GEOMETRY) then
+    write (error_unit, '(a)') 'dambreak: a step before the geometry must fail'
+    error stop 1
+  end if
+  call solver%set_geometry(geometry, stat, errmsg)
+  if (stat /= MDBC_STATUS_OK) then
+    write (error_unit, '(a)') 'dambreak: '//errmsg
+    error stop 1
+  end if
+  call solver%set_geometry(geometry, stat, errmsg)
+  if (stat /= MDBC_STATUS_GEOMETRY_ALREADY_SET) then
+    write (error_unit, '(a)') 'dambreak: a second geometry must be refused'
     error stop 1
   end if
   call geometry%destroy()

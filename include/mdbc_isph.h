@@ -90,6 +90,14 @@ enum MdbcStatus
    * A file could not be written.
    */
   MDBC_STATUS_IO_ERROR = 15,
+  /**
+   * The solver has no geometry yet: call `mdbc_solver_set_geometry` first.
+   */
+  MDBC_STATUS_NO_GEOMETRY = 16,
+  /**
+   * The solver already has a geometry; it is left unchanged.
+   */
+  MDBC_STATUS_GEOMETRY_ALREADY_SET = 17,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -227,13 +235,14 @@ typedef int32_t MdbcPreconditioner;
 /**
  * A geometry under construction (opaque). Create with `mdbc_geometry_new`, free with
  * `mdbc_geometry_free`. A solver copies what it needs: the geometry may be freed, changed or
- * reused once `mdbc_solver_new` has returned.
+ * reused once `mdbc_solver_new` or `mdbc_solver_set_geometry` has returned.
  */
 typedef struct MdbcGeometry MdbcGeometry;
 
 /**
  * A solver (opaque). One thread at a time may use a handle; different handles may be used from
- * different threads at once.
+ * different threads at once. A handle from `mdbc_solver_create` holds parameters only until
+ * `mdbc_solver_set_geometry` builds the solver; one from `mdbc_solver_new` is built at once.
  */
 typedef struct MdbcSolver MdbcSolver;
 
@@ -561,8 +570,36 @@ MdbcStatus mdbc_params_init(struct MdbcParams *params_out);
 size_t mdbc_params_size(void);
 
 /**
+ * Creates a solver handle holding the validated parameters `params` but no geometry, and
+ * writes it to `solver_out` (NULL on failure; read the reason with `mdbc_last_error_message`).
+ * Give it a geometry with `mdbc_solver_set_geometry`; until then every other solver function
+ * except `mdbc_solver_last_error` and `mdbc_solver_free` returns `NO_GEOMETRY`.
+ *
+ * Errors: `INVALID_ARGUMENT` (an enum or flag field out of range), `INVALID_PARAMETER`.
+ *
+ * # Safety
+ * `params` must be NULL or point to an `MdbcParams`; `solver_out` NULL or valid for writing
+ * one pointer.
+ */
+MdbcStatus mdbc_solver_create(const struct MdbcParams *params, struct MdbcSolver **solver_out);
+
+/**
+ * Builds the solver of a handle from `mdbc_solver_create` from a geometry, which is copied and
+ * may be freed, changed or reused afterwards. A handle takes a geometry once: a second call
+ * gives `GEOMETRY_ALREADY_SET` and leaves the solver untouched. A failed call leaves the handle
+ * without a geometry, ready for another try.
+ *
+ * Errors: `NULL_POINTER`, `GEOMETRY_ERROR`, `NO_FLUID`, `GEOMETRY_ALREADY_SET`.
+ *
+ * # Safety
+ * `solver` must be NULL or a live handle; `geometry` NULL or a live geometry handle.
+ */
+MdbcStatus mdbc_solver_set_geometry(struct MdbcSolver *solver, const struct MdbcGeometry *geometry);
+
+/**
  * Builds a solver from parameters and a geometry and writes it to `solver_out` (NULL on
- * failure; read the reason with `mdbc_last_error_message`). The geometry is copied.
+ * failure; read the reason with `mdbc_last_error_message`): `mdbc_solver_create` followed by
+ * `mdbc_solver_set_geometry`. The geometry is copied.
  *
  * Errors: `INVALID_ARGUMENT` (an enum or flag field out of range), `INVALID_PARAMETER`,
  * `GEOMETRY_ERROR`, `NO_FLUID`.
@@ -579,7 +616,8 @@ MdbcStatus mdbc_solver_new(const struct MdbcParams *params,
  * Frees a solver. NULL is a no-op.
  *
  * # Safety
- * `solver` must be NULL or a live handle from `mdbc_solver_new`, not used afterwards.
+ * `solver` must be NULL or a live handle from `mdbc_solver_create` or `mdbc_solver_new`, not
+ * used afterwards.
  */
 void mdbc_solver_free(struct MdbcSolver *solver);
 

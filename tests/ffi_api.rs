@@ -852,3 +852,249 @@ fn two_handles_on_two_threads_match_one_after_the_other() {
     assert_eq!(a.join().unwrap(), first);
     assert_eq!(b.join().unwrap(), first);
 }
+
+/// A handle from `mdbc_solver_create`, which must succeed.
+fn created(p: &MdbcParams) -> *mut MdbcSolver {
+    let mut s = null_mut();
+    let st = unsafe { mdbc_solver_create(p, &mut s) };
+    assert_eq!(st, MdbcStatus::Ok, "{}", thread_message());
+    assert!(!s.is_null());
+    s
+}
+
+#[test]
+fn create_checks_its_arguments_and_parameters() {
+    let good = params(0.02);
+    let mut s = null_mut();
+    expect(
+        unsafe { mdbc_solver_create(null(), &mut s) },
+        MdbcStatus::NullPointer,
+        "params",
+    );
+    assert!(s.is_null());
+    expect(
+        unsafe { mdbc_solver_create(&good, null_mut()) },
+        MdbcStatus::NullPointer,
+        "solver_out",
+    );
+    let mut bad = good;
+    bad.dx = f64::NAN;
+    s = std::ptr::NonNull::dangling().as_ptr();
+    expect(
+        unsafe { mdbc_solver_create(&bad, &mut s) },
+        MdbcStatus::InvalidParameter,
+        "dx",
+    );
+    assert!(s.is_null(), "a failed create writes NULL");
+    let mut bad = good;
+    bad.ppe_preconditioner = 9;
+    expect(
+        unsafe { mdbc_solver_create(&bad, &mut s) },
+        MdbcStatus::InvalidArgument,
+        "ppe_preconditioner",
+    );
+    assert!(s.is_null());
+    let s = created(&good);
+    assert_eq!(solver_message(s), "");
+    unsafe { mdbc_solver_free(s) };
+}
+
+#[test]
+fn every_solver_function_before_the_geometry_gives_no_geometry() {
+    let s = created(&params(0.02));
+    let mut report = MdbcStepReport::default();
+    let (mut x, mut y) = (0.0, 0.0);
+    let (mut a, mut b) = (0usize, 0usize);
+    let mut steps = 0i64;
+    let (mut pos, mut vel, mut prs) = ([0.0; 2], [0.0; 2], [0.0; 1]);
+    let (mut kind, mut fs) = ([0i32; 1], [0i32; 1]);
+    let path = c"never_written.vtp";
+    let calls: Vec<(&str, MdbcStatus)> = unsafe {
+        vec![
+            ("step", mdbc_solver_step(s, &mut report)),
+            ("step_with", mdbc_solver_step_with(s, 1e-3, &mut report)),
+            (
+                "advance_to",
+                mdbc_solver_advance_to(s, 0.01, &mut report, &mut steps),
+            ),
+            ("time", mdbc_solver_time(s, &mut x)),
+            ("steps", mdbc_solver_steps(s, &mut steps)),
+            (
+                "particle_counts",
+                mdbc_solver_particle_counts(s, &mut a, &mut b),
+            ),
+            (
+                "get_fields",
+                mdbc_solver_get_fields(
+                    s,
+                    pos.as_mut_ptr(),
+                    vel.as_mut_ptr(),
+                    prs.as_mut_ptr(),
+                    kind.as_mut_ptr(),
+                    fs.as_mut_ptr(),
+                    1,
+                    &mut a,
+                ),
+            ),
+            ("pressure_at", mdbc_solver_pressure_at(s, 0.1, 0.1, &mut x)),
+            (
+                "surface_elevation",
+                mdbc_solver_surface_elevation(s, 0.1, &mut x),
+            ),
+            (
+                "set_wall_velocity",
+                mdbc_solver_set_wall_velocity(s, 1, 0.1, 0.0),
+            ),
+            ("wall_force", mdbc_solver_wall_force(s, 1, &mut x, &mut y)),
+            ("write_vtk", mdbc_solver_write_vtk(s, path.as_ptr())),
+        ]
+    };
+    for (name, status) in calls {
+        assert_eq!(status, MdbcStatus::NoGeometry, "{name}");
+    }
+    assert!(thread_message().contains("no geometry"));
+    assert!(solver_message(s).contains("mdbc_solver_set_geometry"));
+    assert!(!std::path::Path::new("never_written.vtp").exists());
+    let name = unsafe { CStr::from_ptr(mdbc_status_name(MdbcStatus::NoGeometry as i32)) };
+    assert_eq!(name.to_str().unwrap(), "MDBC_STATUS_NO_GEOMETRY");
+    // Still usable: a geometry, then a step.
+    let g = tank(0.4, 0.1);
+    assert_eq!(
+        unsafe { mdbc_solver_set_geometry(s, g) },
+        MdbcStatus::Ok,
+        "{}",
+        thread_message()
+    );
+    unsafe { mdbc_geometry_free(g) };
+    assert_eq!(unsafe { mdbc_solver_step(s, &mut report) }, MdbcStatus::Ok);
+    assert!(report.time > 0.0);
+    unsafe { mdbc_solver_free(s) };
+}
+
+#[test]
+fn set_geometry_checks_its_arguments_and_can_be_retried() {
+    let p = params(0.02);
+    let s = created(&p);
+    let g = tank(0.4, 0.1);
+    expect(
+        unsafe { mdbc_solver_set_geometry(null_mut(), g) },
+        MdbcStatus::NullPointer,
+        "solver",
+    );
+    expect(
+        unsafe { mdbc_solver_set_geometry(s, null()) },
+        MdbcStatus::NullPointer,
+        "geometry",
+    );
+    assert!(solver_message(s).contains("geometry"));
+
+    // A geometry without fluid, then one with fluid outside the walls: both rejected, and the
+    // handle stays without a geometry.
+    let mut dry = null_mut();
+    assert_eq!(unsafe { mdbc_geometry_new(&mut dry) }, MdbcStatus::Ok);
+    let walls = [0.0, 0.0, 0.4, 0.0, 0.4, 0.3];
+    assert_eq!(
+        unsafe { mdbc_geometry_add_wall(dry, walls.as_ptr(), 3, 0, 0, 0, 0, 1) },
+        MdbcStatus::Ok
+    );
+    let st = unsafe { mdbc_solver_set_geometry(s, dry) };
+    assert_eq!(st, MdbcStatus::NoFluid);
+    assert!(!solver_message(s).is_empty());
+    let mut t = 0.0;
+    assert_eq!(
+        unsafe { mdbc_solver_time(s, &mut t) },
+        MdbcStatus::NoGeometry
+    );
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_rectangle(dry, 2.0, 2.0, 3.0, 3.0) },
+        MdbcStatus::Ok
+    );
+    let st = unsafe { mdbc_solver_set_geometry(s, dry) };
+    assert_eq!(st, MdbcStatus::GeometryError, "{}", thread_message());
+    assert_eq!(
+        unsafe { mdbc_solver_time(s, &mut t) },
+        MdbcStatus::NoGeometry
+    );
+    unsafe { mdbc_geometry_free(dry) };
+
+    // The good geometry, copied: freed straight away, the solver matches one from
+    // `mdbc_solver_new` on the same input.
+    assert_eq!(
+        unsafe { mdbc_solver_set_geometry(s, g) },
+        MdbcStatus::Ok,
+        "{}",
+        thread_message()
+    );
+    let reference = solver(&p, g);
+    unsafe { mdbc_geometry_free(g) };
+    let mut r1 = MdbcStepReport::default();
+    let mut r2 = MdbcStepReport::default();
+    assert_eq!(unsafe { mdbc_solver_step(s, &mut r1) }, MdbcStatus::Ok);
+    assert_eq!(
+        unsafe { mdbc_solver_step(reference, &mut r2) },
+        MdbcStatus::Ok
+    );
+    assert_eq!(r1, r2);
+    let (a, b) = (fields(s), fields(reference));
+    assert_eq!(a.pos, b.pos);
+    assert_eq!(a.vel, b.vel);
+    assert_eq!(a.p, b.p);
+    assert_eq!(a.kind, b.kind);
+    assert_eq!(a.fs, b.fs);
+    unsafe {
+        mdbc_solver_free(reference);
+        mdbc_solver_free(s);
+    }
+}
+
+#[test]
+fn a_second_geometry_is_refused_and_changes_nothing() {
+    let s = created(&params(0.02));
+    let g = tank(0.4, 0.1);
+    assert_eq!(unsafe { mdbc_solver_set_geometry(s, g) }, MdbcStatus::Ok);
+    let mut report = MdbcStepReport::default();
+    assert_eq!(unsafe { mdbc_solver_step(s, &mut report) }, MdbcStatus::Ok);
+    let before = fields(s);
+    let t = report_time(s);
+
+    let other = tank(0.6, 0.2);
+    expect(
+        unsafe { mdbc_solver_set_geometry(s, other) },
+        MdbcStatus::GeometryAlreadySet,
+        "already",
+    );
+    assert!(solver_message(s).contains("already"));
+    expect(
+        unsafe { mdbc_solver_set_geometry(s, g) },
+        MdbcStatus::GeometryAlreadySet,
+        "already",
+    );
+    let after = fields(s);
+    assert_eq!(before.pos, after.pos);
+    assert_eq!(before.vel, after.vel);
+    assert_eq!(before.p, after.p);
+    assert_eq!(report_time(s), t);
+    let mut n = -1i64;
+    assert_eq!(unsafe { mdbc_solver_steps(s, &mut n) }, MdbcStatus::Ok);
+    assert_eq!(n, 1);
+
+    // A solver from `mdbc_solver_new` has its geometry already.
+    let built = solver(&params(0.02), g);
+    expect(
+        unsafe { mdbc_solver_set_geometry(built, other) },
+        MdbcStatus::GeometryAlreadySet,
+        "already",
+    );
+    unsafe {
+        mdbc_geometry_free(other);
+        mdbc_geometry_free(g);
+        assert_eq!(mdbc_solver_step(s, &mut report), MdbcStatus::Ok);
+        assert_eq!(mdbc_solver_step(built, &mut report), MdbcStatus::Ok);
+        mdbc_solver_free(built);
+        mdbc_solver_free(s);
+    }
+    let name = unsafe { CStr::from_ptr(mdbc_status_name(MdbcStatus::GeometryAlreadySet as i32)) };
+    assert_eq!(name.to_str().unwrap(), "MDBC_STATUS_GEOMETRY_ALREADY_SET");
+    assert_eq!(MdbcStatus::NoGeometry as i32, 16);
+    assert_eq!(MdbcStatus::GeometryAlreadySet as i32, 17);
+}

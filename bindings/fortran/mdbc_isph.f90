@@ -35,6 +35,8 @@ module mdbc_isph
   integer(c_int32_t), parameter, public :: MDBC_STATUS_WALL_NOT_MOVABLE = 13
   integer(c_int32_t), parameter, public :: MDBC_STATUS_DRY = 14
   integer(c_int32_t), parameter, public :: MDBC_STATUS_IO_ERROR = 15
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_NO_GEOMETRY = 16
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_GEOMETRY_ALREADY_SET = 17
 
   !> Arguments of add_wall and fields of mdbc_params_t.
   integer(c_int32_t), parameter, public :: MDBC_FLUID_SIDE_LEFT = 0
@@ -113,12 +115,13 @@ module mdbc_isph
     final :: geometry_final
   end type mdbc_geometry
 
-  !> A solver built from parameters and a geometry.
+  !> A solver built from parameters and a geometry (given to create, or later to set_geometry).
   type :: mdbc_solver
     private
     type(c_ptr) :: ptr = c_null_ptr
   contains
     procedure :: create => solver_create
+    procedure :: set_geometry => solver_set_geometry
     procedure :: step => solver_step
     procedure :: step_with => solver_step_with
     procedure :: advance_to => solver_advance_to
@@ -237,6 +240,19 @@ module mdbc_isph
       type(c_ptr), value, intent(in) :: geometry
       type(c_ptr), intent(out) :: solver
     end function c_solver_new
+
+    integer(c_int32_t) function c_solver_create(params, solver) &
+        bind(c, name="mdbc_solver_create")
+      import :: c_ptr, c_int32_t, mdbc_params_t
+      type(mdbc_params_t), intent(in) :: params
+      type(c_ptr), intent(out) :: solver
+    end function c_solver_create
+
+    integer(c_int32_t) function c_solver_set_geometry(solver, geometry) &
+        bind(c, name="mdbc_solver_set_geometry")
+      import :: c_ptr, c_int32_t
+      type(c_ptr), value, intent(in) :: solver, geometry
+    end function c_solver_set_geometry
 
     subroutine c_solver_free(solver) bind(c, name="mdbc_solver_free")
       import :: c_ptr
@@ -554,11 +570,13 @@ contains
   end subroutine geometry_final
 
   !> Builds the solver from parameters and a geometry (freeing one held before). The geometry
-  !> is copied and may be destroyed afterwards.
+  !> is copied and may be destroyed afterwards. Without geometry, the solver holds the
+  !> parameters only until set_geometry gives it one; until then every other procedure fails
+  !> with MDBC_STATUS_NO_GEOMETRY.
   subroutine solver_create(self, params, geometry, stat, errmsg)
     class(mdbc_solver), intent(inout) :: self
     type(mdbc_params_t), intent(in) :: params
-    type(mdbc_geometry), intent(in) :: geometry
+    type(mdbc_geometry), intent(in), optional :: geometry
     integer, intent(out), optional :: stat
     character(len=:), allocatable, intent(out), optional :: errmsg
     type(mdbc_step_report_t) :: probe
@@ -571,8 +589,23 @@ contains
         'mdbc_solver_new: the Fortran module does not match the library version', stat, errmsg)
       return
     end if
-    call report(c_solver_new(params, geometry%ptr, self%ptr), 'mdbc_solver_new', stat, errmsg)
+    if (present(geometry)) then
+      call report(c_solver_new(params, geometry%ptr, self%ptr), 'mdbc_solver_new', stat, errmsg)
+    else
+      call report(c_solver_create(params, self%ptr), 'mdbc_solver_create', stat, errmsg)
+    end if
   end subroutine solver_create
+
+  !> Builds the solver of one created without geometry from a geometry, which is copied and may
+  !> be destroyed afterwards. A second geometry fails with MDBC_STATUS_GEOMETRY_ALREADY_SET and
+  !> leaves the solver unchanged; a rejected geometry leaves it without one, ready for another.
+  subroutine solver_set_geometry(self, geometry, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    type(mdbc_geometry), intent(in) :: geometry
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_solver_set_geometry(self%ptr, geometry%ptr), 'set_geometry', stat, errmsg)
+  end subroutine solver_set_geometry
 
   !> One step with the time-step rule of the parameters. On failure the solver is unchanged.
   subroutine solver_step(self, step_report, stat, errmsg)

@@ -41,7 +41,7 @@ pub enum MdbcWallMotion {
 
 /// A geometry under construction (opaque). Create with `mdbc_geometry_new`, free with
 /// `mdbc_geometry_free`. A solver copies what it needs: the geometry may be freed, changed or
-/// reused once `mdbc_solver_new` has returned.
+/// reused once `mdbc_solver_new` or `mdbc_solver_set_geometry` has returned.
 pub struct MdbcGeometry {
     pub(crate) geometry: Geometry,
     last_error: String,

@@ -3,6 +3,8 @@
 //! # Conventions
 //! - Handles are opaque: `MdbcGeometry` (a geometry under construction) and `MdbcSolver`. Each
 //!   has a `_new` writing it through a `*_out` pointer and a `_free`, for which NULL is a no-op.
+//!   A solver may also be made in two calls: `mdbc_solver_create` (parameters only), then
+//!   `mdbc_solver_set_geometry`; until then its other functions give `MDBC_STATUS_NO_GEOMETRY`.
 //!   A handle is used by one thread at a time; different handles may run on different threads.
 //! - Names are `mdbc_<object>_<verb>`. Every fallible function returns an `MdbcStatus` and writes
 //!   its results through `*_out` pointers, which are all required: a NULL one gives

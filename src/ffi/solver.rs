@@ -7,9 +7,10 @@ use super::geometry::{parse_wall_id, MdbcGeometry};
 use super::params::MdbcParams;
 use super::ptr::{finite, input, out, slice_mut};
 use super::status::{copy_message, panic_message, run_quiet, Failure, FfiResult, MdbcStatus};
-use crate::geometry::{FluidSide, Wall, WallMotion};
+use crate::geometry::{FluidSide, Geometry, Wall, WallMotion};
 use crate::math::{perp, Vector};
 use crate::output;
+use crate::params::Parameters;
 use crate::solver::{BuildError, Solver, StepError, StepReport};
 
 /// What one step did (the mirror of the Rust `StepReport`).
@@ -63,15 +64,45 @@ impl From<&StepReport> for MdbcStepReport {
 }
 
 /// A solver (opaque). One thread at a time may use a handle; different handles may be used from
-/// different threads at once.
+/// different threads at once. A handle from `mdbc_solver_create` holds parameters only until
+/// `mdbc_solver_set_geometry` builds the solver; one from `mdbc_solver_new` is built at once.
 pub struct MdbcSolver {
+    /// The validated parameters the solver is (or will be) built with.
+    params: Parameters,
+    /// The solver, once a geometry has been set.
+    built: Option<Built>,
+    last_error: String,
+    poisoned: bool,
+}
+
+/// A solver built from a geometry, with what the wall functions need of that geometry.
+struct Built {
     solver: Solver,
     /// The walls as given, for the force integral.
     walls: Vec<Wall>,
     /// Per wall, one of its edge points and where it started, to follow the wall's displacement.
     edge_ref: Vec<Option<(usize, Vector)>>,
-    last_error: String,
-    poisoned: bool,
+}
+
+impl Built {
+    fn new(params: Parameters, geometry: &Geometry) -> Result<Self, Failure> {
+        let solver = Solver::new(params, geometry).map_err(build_failure)?;
+        let edges = &solver.boundary().edges;
+        let edge_walls = &solver.boundary().edge_wall;
+        let edge_ref = (0..geometry.walls.len())
+            .map(|w| {
+                edge_walls
+                    .iter()
+                    .position(|&ew| ew == w)
+                    .map(|e| (e, edges[e]))
+            })
+            .collect();
+        Ok(Built {
+            walls: geometry.walls.clone(),
+            edge_ref,
+            solver,
+        })
+    }
 }
 
 fn build_failure(e: BuildError) -> Failure {
@@ -94,7 +125,7 @@ fn step_failure(e: StepError) -> Failure {
     Failure::new(status, e.to_string())
 }
 
-impl MdbcSolver {
+impl Built {
     fn wall_index(&self, id: u32) -> Result<usize, Failure> {
         self.walls
             .iter()
@@ -149,12 +180,12 @@ impl MdbcSolver {
     }
 }
 
-/// Runs `body` on the solver behind `ptr`: a panic inside marks the handle unusable, and a
+/// Runs `body` on the handle behind `ptr`: a panic inside marks the handle unusable, and a
 /// failure's message is kept on the handle as well as on the thread.
 ///
 /// # Safety
-/// `ptr` must be NULL or a live handle from `mdbc_solver_new`.
-unsafe fn with_solver(
+/// `ptr` must be NULL or a live handle from `mdbc_solver_create` or `mdbc_solver_new`.
+unsafe fn with_handle(
     ptr: *mut MdbcSolver,
     body: impl FnOnce(&mut MdbcSolver) -> FfiResult,
 ) -> FfiResult {
@@ -178,8 +209,88 @@ unsafe fn with_solver(
     result.inspect_err(|f| handle.last_error.clone_from(&f.message))
 }
 
+/// Runs `body` on the built solver behind `ptr` as [`with_handle`] does; a handle without a
+/// geometry gives `NO_GEOMETRY`.
+///
+/// # Safety
+/// As for [`with_handle`].
+unsafe fn with_solver(
+    ptr: *mut MdbcSolver,
+    body: impl FnOnce(&mut Built) -> FfiResult,
+) -> FfiResult {
+    with_handle(ptr, |h| match h.built.as_mut() {
+        Some(b) => body(b),
+        None => Err(Failure::new(
+            MdbcStatus::NoGeometry,
+            "the solver has no geometry yet: call mdbc_solver_set_geometry first",
+        )),
+    })
+}
+
+/// Builds `handle`'s solver from `geometry` (copied). `GEOMETRY_ALREADY_SET` when it has one.
+fn set_geometry(handle: &mut MdbcSolver, geometry: &Geometry) -> FfiResult {
+    if handle.built.is_some() {
+        return Err(Failure::new(
+            MdbcStatus::GeometryAlreadySet,
+            "the solver already has a geometry; free it and create a new one to change it",
+        ));
+    }
+    handle.built = Some(Built::new(handle.params.clone(), geometry)?);
+    Ok(())
+}
+
+/// Creates a solver handle holding the validated parameters `params` but no geometry, and
+/// writes it to `solver_out` (NULL on failure; read the reason with `mdbc_last_error_message`).
+/// Give it a geometry with `mdbc_solver_set_geometry`; until then every other solver function
+/// except `mdbc_solver_last_error` and `mdbc_solver_free` returns `NO_GEOMETRY`.
+///
+/// Errors: `INVALID_ARGUMENT` (an enum or flag field out of range), `INVALID_PARAMETER`.
+///
+/// # Safety
+/// `params` must be NULL or point to an `MdbcParams`; `solver_out` NULL or valid for writing
+/// one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_create(
+    params: *const MdbcParams,
+    solver_out: *mut *mut MdbcSolver,
+) -> MdbcStatus {
+    guard!({
+        let slot = out(solver_out, "solver_out")?;
+        *slot = std::ptr::null_mut();
+        let params = input(params, "params")?.to_parameters()?;
+        *slot = Box::into_raw(Box::new(MdbcSolver {
+            params,
+            built: None,
+            last_error: String::new(),
+            poisoned: false,
+        }));
+        Ok(())
+    })
+}
+
+/// Builds the solver of a handle from `mdbc_solver_create` from a geometry, which is copied and
+/// may be freed, changed or reused afterwards. A handle takes a geometry once: a second call
+/// gives `GEOMETRY_ALREADY_SET` and leaves the solver untouched. A failed call leaves the handle
+/// without a geometry, ready for another try.
+///
+/// Errors: `NULL_POINTER`, `GEOMETRY_ERROR`, `NO_FLUID`, `GEOMETRY_ALREADY_SET`.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `geometry` NULL or a live geometry handle.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_set_geometry(
+    solver: *mut MdbcSolver,
+    geometry: *const MdbcGeometry,
+) -> MdbcStatus {
+    guard!(with_handle(solver, |h| {
+        let geometry = &input(geometry, "geometry")?.geometry;
+        set_geometry(h, geometry)
+    }))
+}
+
 /// Builds a solver from parameters and a geometry and writes it to `solver_out` (NULL on
-/// failure; read the reason with `mdbc_last_error_message`). The geometry is copied.
+/// failure; read the reason with `mdbc_last_error_message`): `mdbc_solver_create` followed by
+/// `mdbc_solver_set_geometry`. The geometry is copied.
 ///
 /// Errors: `INVALID_ARGUMENT` (an enum or flag field out of range), `INVALID_PARAMETER`,
 /// `GEOMETRY_ERROR`, `NO_FLUID`.
@@ -198,24 +309,14 @@ pub unsafe extern "C" fn mdbc_solver_new(
         *slot = std::ptr::null_mut();
         let params = input(params, "params")?.to_parameters()?;
         let geometry = &input(geometry, "geometry")?.geometry;
-        let solver = Solver::new(params, geometry).map_err(build_failure)?;
-        let edges = &solver.boundary().edges;
-        let edge_walls = &solver.boundary().edge_wall;
-        let edge_ref = (0..geometry.walls.len())
-            .map(|w| {
-                edge_walls
-                    .iter()
-                    .position(|&ew| ew == w)
-                    .map(|e| (e, edges[e]))
-            })
-            .collect();
-        *slot = Box::into_raw(Box::new(MdbcSolver {
-            walls: geometry.walls.clone(),
-            edge_ref,
-            solver,
+        let mut handle = Box::new(MdbcSolver {
+            params,
+            built: None,
             last_error: String::new(),
             poisoned: false,
-        }));
+        });
+        set_geometry(&mut handle, geometry)?;
+        *slot = Box::into_raw(handle);
         Ok(())
     })
 }
@@ -223,7 +324,8 @@ pub unsafe extern "C" fn mdbc_solver_new(
 /// Frees a solver. NULL is a no-op.
 ///
 /// # Safety
-/// `solver` must be NULL or a live handle from `mdbc_solver_new`, not used afterwards.
+/// `solver` must be NULL or a live handle from `mdbc_solver_create` or `mdbc_solver_new`, not
+/// used afterwards.
 #[no_mangle]
 pub unsafe extern "C" fn mdbc_solver_free(solver: *mut MdbcSolver) {
     let _ = run_quiet(|| {

@@ -43,11 +43,15 @@ pub enum MdbcStatus {
     Dry = 14,
     /// A file could not be written.
     IoError = 15,
+    /// The solver has no geometry yet: call `mdbc_solver_set_geometry` first.
+    NoGeometry = 16,
+    /// The solver already has a geometry; it is left unchanged.
+    GeometryAlreadySet = 17,
 }
 
 impl MdbcStatus {
     /// Every status, in number order.
-    pub const ALL: [MdbcStatus; 16] = [
+    pub const ALL: [MdbcStatus; 18] = [
         Self::Ok,
         Self::NullPointer,
         Self::InvalidArgument,
@@ -64,6 +68,8 @@ impl MdbcStatus {
         Self::WallNotMovable,
         Self::Dry,
         Self::IoError,
+        Self::NoGeometry,
+        Self::GeometryAlreadySet,
     ];
 
     /// The name of the code as it appears in the header, NUL-terminated.
@@ -85,6 +91,8 @@ impl MdbcStatus {
             Self::WallNotMovable => "MDBC_STATUS_WALL_NOT_MOVABLE\0",
             Self::Dry => "MDBC_STATUS_DRY\0",
             Self::IoError => "MDBC_STATUS_IO_ERROR\0",
+            Self::NoGeometry => "MDBC_STATUS_NO_GEOMETRY\0",
+            Self::GeometryAlreadySet => "MDBC_STATUS_GEOMETRY_ALREADY_SET\0",
         }
     }
 }
