@@ -91,7 +91,7 @@ pub struct Parameters {
     pub volume_relaxation: Real,
     /// Largest volume error `|1 - C/C_ref|` the source acts on; larger errors are clipped to it.
     /// Default 0.002. The term exists to stop the slow volume drift of a projection scheme
-    /// (errors of order 1e-4 in still water); where the kernel sum is far from its reference (a
+    /// (small errors, accumulated over many steps); where the kernel sum is far from its reference (a
     /// thin, spreading surge front, spray) the reference itself is unreliable, and an unclipped
     /// term turns it into suction of thousands of pascals.
     pub volume_error_limit: Real,
