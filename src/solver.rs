@@ -253,7 +253,7 @@ impl Solver {
             up,
         };
         let mut boundary = solver.boundary.clone();
-        let snap = solver.snapshot(&solver.particles.clone(), &mut boundary);
+        let snap = solver.snapshot(&solver.particles, &mut boundary);
         solver.boundary = boundary;
         solver.particles.kernel_sum_ref = snap.kernel_sum.clone();
         solver.particles.surface_distance_ref = snap.surface_distance.clone();
