@@ -35,7 +35,8 @@ pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
 ///
 /// The moment matrix is the identity for a full support. Where its smallest eigenvalue falls
 /// below `min_eigenvalue` (near the free surface, in spray, for isolated particles) the inverse
-/// amplifies noise, so the correction falls back to the identity (the plain kernel gradient).
+/// amplifies noise, so the correction falls back to the identity (the plain kernel gradient);
+/// between that and [`CORRECTION_EIGENVALUE_FLOOR`] the moment matrix is regularised.
 /// Returns the matrices and the number of fallbacks.
 pub fn correction_matrices(
     pairs: &Pairs,
@@ -56,8 +57,23 @@ pub fn correction_matrices(
     (out.into_iter().map(|(m, _)| m).collect(), fallbacks)
 }
 
-/// Inverse of a symmetric 2x2 moment matrix, or the identity (and `true`) when it is
-/// ill-conditioned.
+/// Smallest eigenvalue the symmetric part of a moment matrix keeps before it is inverted: a
+/// smaller one is raised to this value by adding a multiple of the identity (Tikhonov
+/// regularisation), so a correction matrix never amplifies a gradient by more than
+/// `1 / CORRECTION_EIGENVALUE_FLOOR`.
+///
+/// Full and wall-bounded supports (eigenvalues near 1) and the top row of water at rest, whose
+/// half support gives 0.487 at h = 1.3 dx on a square lattice, are corrected exactly. Sparse
+/// neighbourhoods in spray and at a thin surge front, whose exact inverse would amplify the
+/// pressure force on a free-surface particle up to five times while the reaction on its
+/// neighbours stays unamplified, are limited to a factor of 2.2. The unregularised inverse
+/// threw single particles out of the dam break of Lobovsky et al. at the impact on the far wall
+/// (about 0.5 s at dx = 10 mm).
+pub const CORRECTION_EIGENVALUE_FLOOR: Real = 0.45;
+
+/// Inverse of a 2x2 moment matrix, regularised so that its symmetric part's smallest eigenvalue
+/// is at least [`CORRECTION_EIGENVALUE_FLOOR`]; or the identity (and `true`) when that
+/// eigenvalue is below `min_eigenvalue` (too few neighbours for any correction).
 fn correction_from_moment(a: &Matrix, min_eigenvalue: Real) -> (Matrix, bool) {
     let s = Matrix::new(
         a[(0, 0)],
@@ -72,6 +88,11 @@ fn correction_from_moment(a: &Matrix, min_eigenvalue: Real) -> (Matrix, bool) {
     if !(lmin.is_finite() && lmin >= min_eigenvalue && lmin > 0.0) {
         return (Matrix::identity(), true);
     }
+    let a = if lmin < CORRECTION_EIGENVALUE_FLOOR {
+        a + Matrix::identity() * (CORRECTION_EIGENVALUE_FLOOR - lmin)
+    } else {
+        *a
+    };
     match a.try_inverse() {
         Some(l) if l.iter().all(|x| x.is_finite()) => (l, false),
         _ => (Matrix::identity(), true),

@@ -79,9 +79,11 @@ pub struct Parameters {
     /// other lose the approaching part of their relative velocity (counted in the step report).
     /// Default true.
     pub particle_collisions: bool,
-    /// Clip negative pressures of the solution to zero. Default true. Water at a free surface
-    /// cannot hold tension; negative solutions appear where a surge front spreads and, left in,
-    /// pull its particles into clusters.
+    /// Keep the pressure non-negative. Default true. Water at a free surface cannot hold
+    /// tension; negative solutions appear where a surge front spreads and, left in, pull its
+    /// particles into clusters. Fluid particles whose solved pressure is negative are made
+    /// Dirichlet p = 0 particles and the PPE is solved again (at most three extra solves per
+    /// step, counted in the step's PPE iterations); negative values left after that are clipped.
     pub clamp_negative_pressure: bool,
     /// Wall guard: a fluid particle closer than `0.4 dx` to a wall that still moves into it loses
     /// that normal velocity after the corrector (counted in the step report). Default true.

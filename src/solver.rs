@@ -143,6 +143,11 @@ pub struct Solver {
     up: Vector,
 }
 
+/// Most extra PPE solves per step that turn particles of negative pressure into Dirichlet
+/// p = 0 particles (see `Parameters::clamp_negative_pressure`). Each pass is warm-started from the
+/// last; in the dam break of Lobovsky et al. most steps need none or one.
+const CAVITATION_PASSES: usize = 3;
+
 /// Neighbour data and operator values at the start of a step.
 struct Snapshot {
     grid: CellGrid,
@@ -572,6 +577,15 @@ impl Solver {
         // 6. Divergence of v*: the dummies carry the fluid's predicted velocity extended from
         // their mirror points, so the source sees the predicted field itself; the wall condition
         // on the normal velocity enters through the dummy rows (Eq. 19).
+        //
+        // The source uses the plain kernel divergence, not the corrected one of Eq. 3. The
+        // projection removes the divergence only if div(grad p) of the corrector's operators
+        // does not exceed the PPE Laplacian: with the correction in the divergence, the gradient
+        // and the Laplacian, that ratio grows like 1 / lambda (lambda the smallest eigenvalue of
+        // the moment matrix, 0.2-0.5 near the free surface), the velocity correction overshoots
+        // there and the divergence error changes sign and grows from step to step. At a surge
+        // front this turned the tip into spray by 0.3 s (dam break, dx = 10 mm). Still water is
+        // unaffected: its predicted velocity is uniform, whose divergence is zero in both forms.
         let mut v_star = v_star_fluid.clone();
         v_star.extend(v_dummy.iter());
         let v_star_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &v_star);
@@ -579,7 +593,7 @@ impl Solver {
         let div_v: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {
-                operators::divergence(pairs, i, &snap.correction[i], volume, &v_star, &v_star[i])
+                operators::divergence(pairs, i, &Matrix::identity(), volume, &v_star, &v_star[i])
             })
             .collect();
 
@@ -618,39 +632,71 @@ impl Solver {
             h,
             prm.first_order_mirror,
         );
-        let system = ppe::assemble(
-            nf,
-            &ppe::FluidRowInputs {
-                pairs,
-                correction: &snap.correction,
-                free_surface: &particles.free_surface,
-                div_v: &div_v,
-                volume_error: &volume_error,
-                gamma: prm.volume_relaxation,
-                volume,
-                eta2,
-            },
-            &ppe::DummyRowInputs {
-                boundary,
-                pairs: &mirror_pairs,
-                weights: &weights,
-                edge_velocity: &v_edge,
-            },
-            prm.rho,
-            dt,
-        )
-        .map_err(|reason| StepError::Assembly { time, reason })?;
-        let mut x: Vec<Real> = system
-            .particle_of
-            .iter()
-            .map(|&i| particles.pressure[i as usize])
-            .collect();
-        let info = if system.rhs.is_empty() {
-            crate::linsolve::SolveInfo::default()
-        } else {
-            self.linear
-                .solve(&system.matrix, &system.rhs, &mut x)
-                .map_err(|source| StepError::Ppe { time, source })?
+        // With `clamp_negative_pressure`, p >= 0 is a complementarity condition (water does not
+        // sustain tension): a fluid particle whose solved pressure is negative becomes a
+        // Dirichlet p = 0 particle, like the free surface, and the system is solved again, up to
+        // CAVITATION_PASSES times; what is still negative after that is clamped. Clamping alone,
+        // after a single solve, leaves a particle whose neighbours' negative pressures it was
+        // balanced against with an unbalanced pressure force.
+        let mut dirichlet = particles.free_surface.clone();
+        let mut warm = particles.pressure.clone();
+        let mut iterations = 0;
+        let mut pass = 0;
+        let (system, x, info) = loop {
+            let system = ppe::assemble(
+                nf,
+                &ppe::FluidRowInputs {
+                    pairs,
+                    correction: &snap.correction,
+                    free_surface: &dirichlet,
+                    div_v: &div_v,
+                    volume_error: &volume_error,
+                    gamma: prm.volume_relaxation,
+                    volume,
+                    eta2,
+                },
+                &ppe::DummyRowInputs {
+                    boundary,
+                    pairs: &mirror_pairs,
+                    weights: &weights,
+                    edge_velocity: &v_edge,
+                },
+                prm.rho,
+                dt,
+            )
+            .map_err(|reason| StepError::Assembly { time, reason })?;
+            let mut x: Vec<Real> = system
+                .particle_of
+                .iter()
+                .map(|&i| warm[i as usize])
+                .collect();
+            let info = if system.rhs.is_empty() {
+                crate::linsolve::SolveInfo::default()
+            } else {
+                self.linear
+                    .solve(&system.matrix, &system.rhs, &mut x)
+                    .map_err(|source| StepError::Ppe { time, source })?
+            };
+            iterations += info.iterations;
+            let mut cavitated = 0usize;
+            if prm.clamp_negative_pressure && pass < CAVITATION_PASSES {
+                for (r, &i) in system.particle_of.iter().enumerate() {
+                    let i = i as usize;
+                    if i < nf && x[r] < 0.0 {
+                        dirichlet[i] = true;
+                        cavitated += 1;
+                    }
+                    warm[i] = x[r].max(0.0);
+                }
+            }
+            pass += 1;
+            if cavitated == 0 {
+                break (system, x, info);
+            }
+        };
+        let info = crate::linsolve::SolveInfo {
+            iterations,
+            residual: info.residual,
         };
         let mut p_new = vec![0.0; particles.len()];
         for (r, &i) in system.particle_of.iter().enumerate() {

@@ -1,12 +1,15 @@
-//! A coarse dam break (Lobovsky et al. 2014 geometry, dx = 10 mm) up to the impact on the far
-//! wall: no particle through a wall, every PPE solve converged, the surge front reaching the far
-//! wall at the measured time, and bit-identical results for a fixed thread count.
+//! A coarse dam break (Lobovsky et al. 2014 geometry, dx = 10 mm) for one second, through the
+//! impact on the far wall and the run-up: no particle through a wall, every PPE solve converged,
+//! the surge front reaching the far wall at the measured time, and bit-identical results for a
+//! fixed thread count.
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::{Parameters, Solver};
 
 const DX: f64 = 0.01;
 const LENGTH: f64 = 1.61;
+/// Height of the tank's walls.
+const HEIGHT: f64 = 0.6;
 
 fn solver() -> Solver {
     let params = Parameters {
@@ -27,14 +30,15 @@ fn front(s: &Solver) -> f64 {
 }
 
 #[test]
-fn surge_front_reaches_the_far_wall_on_time() {
+fn one_second_without_a_particle_through_a_wall_and_the_front_on_time() {
     let mut s = solver();
     let tolerance = s.parameters().ppe_tolerance;
+    let n = s.particles().n_fluid;
     let mut arrival = None;
-    // Up to just after the measured impact, which is what this test is about. Past it the
-    // run-up on the far wall throws spray faster than the flow, and a particle can cross the
-    // wall there (a known limitation of the present scheme, about 0.5 s at this resolution).
-    while s.time() < 0.46 {
+    let mut previous = s.fields().position[..n].to_vec();
+    let mut over_the_top = 0usize;
+    let mut max_iterations = 0usize;
+    while s.time() < 1.0 {
         let r = s.step().expect("step");
         assert!(
             r.ppe_residual <= tolerance,
@@ -42,18 +46,35 @@ fn surge_front_reaches_the_far_wall_on_time() {
             r.ppe_residual,
             r.time
         );
-        let p = s.particles();
-        let through = p.position[..p.n_fluid]
-            .iter()
-            .filter(|r| r.y < 0.0 || r.x < 0.0 || r.x > LENGTH)
-            .count();
-        assert_eq!(through, 0, "particles through a wall at t = {}", r.time);
+        max_iterations = max_iterations.max(r.ppe_iterations);
+        let now = s.fields().position[..n].to_vec();
+        for (a, b) in previous.iter().zip(&now) {
+            let inside = |p: &mdbc_isph::Vector| p.x >= 0.0 && p.x <= LENGTH && p.y >= 0.0;
+            if inside(a) && !inside(b) {
+                // Leaving the tank is allowed only above the top of its walls: a splash that
+                // goes over the rim has not gone through a wall.
+                assert!(
+                    a.y > HEIGHT && b.y > HEIGHT,
+                    "a particle went through a wall at t = {}: ({:.4}, {:.4}) -> ({:.4}, {:.4})",
+                    r.time,
+                    a.x,
+                    a.y,
+                    b.x,
+                    b.y
+                );
+                over_the_top += 1;
+            }
+        }
+        previous = now;
         if arrival.is_none() && front(&s) >= LENGTH - DX {
             arrival = Some(r.time);
         }
     }
     let arrival = arrival.expect("the front reaches the far wall");
-    println!("front at the far wall at t = {arrival:.3} s (measured impact at sensor 1: 0.43 s)");
+    println!(
+        "front at the far wall at t = {arrival:.3} s (measured impact at sensor 1: 0.43 s); \
+         {over_the_top} particles over the rim; at most {max_iterations} PPE iterations per step"
+    );
     // The measured impact on sensor 1 (3 mm above the floor) comes at t = 0.43 s; 2D SPH
     // at this resolution is expected within about +-0.05 s of it.
     assert!((0.36..=0.47).contains(&arrival), "arrival {arrival}");
