@@ -6,6 +6,8 @@
 // `!(x > 0.0)` is used on purpose throughout: it is true for NaN, which must fail every check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod case;
+pub mod checkpoint;
 pub mod corrector;
 pub mod ffi;
 pub mod free_surface;
@@ -21,9 +23,11 @@ pub mod params;
 pub mod particles;
 pub mod ppe;
 pub mod predictor;
+pub mod probes;
 pub mod shifting;
 pub mod solver;
 pub mod timestep;
+pub mod validation;
 
 pub use geometry::{FluidRegion, Geometry, Wall, WallCondition, WallMotion};
 pub use math::{Real, Vector};

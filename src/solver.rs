@@ -321,6 +321,42 @@ impl Solver {
         Ok(())
     }
 
+    /// The complete state the next steps read (see [`crate::checkpoint`]).
+    pub fn checkpoint_state(&self) -> crate::checkpoint::SolverState {
+        crate::checkpoint::SolverState {
+            parameters: self.params.clone(),
+            time: self.time,
+            steps: self.steps,
+            v_max: self.v_max,
+            a_max: self.a_max,
+            dt_max_default: self.dt_max_default,
+            domain: self.domain,
+            up: self.up,
+            particles: self.particles.clone(),
+            boundary: self.boundary.clone(),
+        }
+    }
+
+    /// Restores a state taken by [`Solver::checkpoint_state`] from a solver built with the same
+    /// parameters and geometry; the next steps are then bit-identical to the original's. On
+    /// error (see [`crate::checkpoint::SolverState::check_compatible`]) nothing changes.
+    pub fn restore_state(
+        &mut self,
+        state: crate::checkpoint::SolverState,
+    ) -> Result<(), crate::checkpoint::CheckpointError> {
+        state.check_compatible(self)?;
+        self.time = state.time;
+        self.steps = state.steps;
+        self.v_max = state.v_max;
+        self.a_max = state.a_max;
+        self.dt_max_default = state.dt_max_default;
+        self.domain = state.domain;
+        self.up = state.up;
+        self.particles = state.particles;
+        self.boundary = state.boundary;
+        Ok(())
+    }
+
     /// Fields of all particles in original order.
     pub fn fields(&self) -> Fields {
         let p = &self.particles;

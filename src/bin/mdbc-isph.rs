@@ -1,56 +1,85 @@
-//! `mdbc-isph`: runs the paper's test cases and writes particle frames, probe time series and a
-//! run summary; draws the generated particles of a geometry as SVG.
+//! `mdbc-isph`: runs case files (and the paper's test cases, built in) and writes particle frames,
+//! probe time series, checkpoints and a run summary; draws the generated particles of a
+//! geometry as SVG.
 
+use mdbc_isph::case::run::{Progress, Run};
+use mdbc_isph::case::{Case, Override};
 use mdbc_isph::geometry::{self, presets, GeometryOptions};
-use mdbc_isph::output::{self, OutputDir, OutputError, ProbeWriter};
-use mdbc_isph::{Geometry, Parameters, Real, Solver, StepReport, Vector};
+use mdbc_isph::output;
+use mdbc_isph::Real;
 use std::collections::HashMap;
-use std::fmt::Write as _;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+
+/// The shipped dam-break case.
+const DAMBREAK_CASE: &str = include_str!("../../cases/dambreak_lobovsky.toml");
+/// The shipped still-water case.
+const STILL_WATER_CASE: &str = include_str!("../../cases/still_water.toml");
 
 const HELP: &str = "\
 mdbc-isph: incompressible SPH with mDBC walls for free-surface water flows (2D)
 
 USAGE:
-    mdbc-isph <SUBCOMMAND> [OPTIONS]
+    mdbc-isph run CASE.toml --out DIR [OPTIONS]
+    mdbc-isph run [CASE.toml] --out DIR --resume [OPTIONS]
+    mdbc-isph dambreak --out DIR [OPTIONS]
+    mdbc-isph still-water --out DIR [OPTIONS]
+    mdbc-isph geometry CASE.toml|lobovsky|still|breakwater --svg FILE [--dx M] [--depth M]
 
 SUBCOMMANDS:
-    dambreak      The dam break of Lobovsky et al. (2014): a 0.6 m x 0.3 m water column in a
-                  1.61 m long tank.
-                  Probes: P1..P4 pressure on the far wall x = 1.61 m at heights 0.003, 0.015,
-                  0.03, 0.08 m; H1..H4 surface elevation at x = 0.3, 0.865, 1.114, 1.3625 m;
-                  front: largest x of the fluid particles within 2 dx of the floor.
-    still-water   Water at rest, 1.0 m wide and 0.5 m deep, in a 0.7 m high tank.
-                  Probes: p_bottom (pressure at (0.5, 0)), eta_mid (surface elevation at 0.5).
-    geometry      Generates the particles of a geometry and draws them as SVG.
+    run           Runs a case file (docs/case-format.md).
+    dambreak      The dam break of Lobovsky et al. (2014), the built-in cases/dambreak_lobovsky.toml
+                  run at dx = 0.01 m to t = 1 s with a frame every 0.01 s: a 0.6 m x 0.3 m
+                  water column in a 1.61 m long tank. Probes: P1..P4 pressure on the far wall
+                  x = 1.61 m at heights 0.003, 0.015, 0.03, 0.08 m; H1..H4 surface elevation at
+                  x = 0.3, 0.865, 1.114, 1.3625 m; front: the surge front on the floor.
+    validate      `validate dambreak --out DIR [--band FILE] [--report-only] [run options]`:
+                  runs the Lobovsky case as shipped (dx = 5 mm, 3 s; --dx and --t-end override)
+                  and writes DIR/report.md with nRMSE per probe against the measurements of
+                  data/lobovsky2014 and PNG plots; --band reads the sensor-2 percentile band
+                  file (not shipped); --report-only reuses DIR/probes.csv of an earlier run.
+    still-water   Water at rest, 1.0 m wide and 0.5 m deep, in a 0.7 m high tank: the built-in
+                  cases/still_water.toml (dx = 0.01 m, 5 s, a frame every 0.1 s). Probes:
+                  p_bottom (pressure at (0.5, 0)), eta_mid (surface elevation at x = 0.5).
+    geometry      Generates the particles of a case file or a preset and draws them as SVG.
 
-OPTIONS of dambreak and still-water:
+OPTIONS of run, dambreak and still-water:
     --out DIR                Output directory (required); created if needed.
-    --dx M                   Particle spacing in m [default: 0.01].
-    --t-end S                Simulated time in s [dambreak: 0.45, still-water: 5].
-    --frame-interval S       Time between particle frames in s [dambreak: 0.01,
-                             still-water: 0.1].
+    --dx M                   Particle spacing in m (sets parameters.dx).
+    --t-end S                End time in s (sets t_end).
+    --frame-interval S       Time between particle frames in s (sets output.frame_interval).
+    --checkpoint-every S     Time between checkpoints in s (sets output.checkpoint_interval).
+    --set KEY=VALUE          Sets any key of the case, dotted (parameters.h_over_dx=1.5,
+                             probes.0.x=0.4, ppe.backend=petsc); may be repeated. The value is
+                             TOML; a bare word is a string.
+    --resume                 Continues the run in DIR from its latest checkpoint. The case
+                             (by default DIR/case.toml, the case as run) must be the one
+                             the checkpoint was written by; t_end may be later and the
+                             checkpoint interval may change.
     --threads N              Worker threads [default: all cores, or RAYON_NUM_THREADS].
+    --quiet                  Prints nothing but errors.
 
-    Writes DIR/frame_NNNNNN.vtp (VTK PolyData: velocity, pressure, kind, free_surface, id),
-    DIR/frames.pvd (the frames with their times, for ParaView), DIR/probes.csv (one row per
-    step, SI units, `nan` for a dry probe) and DIR/summary.json. Frames and the collection are
-    written atomically. A failed step keeps everything written so far and exits with status 1.
+    Writes DIR/probes.csv (t, then one column per probe, SI units, `nan` for a dry probe),
+    DIR/frame_NNNNNN.vtp and DIR/frames.pvd (VTK: velocity, pressure, kind, free_surface, id),
+    DIR/checkpoint_NNNNNN.bin (when checkpoints are on), DIR/case.toml (the case as run) and
+    DIR/summary.json. Frames, checkpoints and the collection are written atomically. Progress
+    (time, dt, steps/s, PPE iterations, ETA) is shown while stderr is a terminal.
 
-USAGE of geometry:
-    mdbc-isph geometry lobovsky|still|breakwater --svg FILE [--dx M] [--depth M]
+OPTIONS of geometry:
     --svg FILE               The SVG picture to write (required).
-    --dx M                   Particle spacing in m [default: 0.005].
-    --depth M                Water depth of the breakwater in m [default: 0.266].
+    --dx M                   Particle spacing in m [default: the case's, 0.005 for presets].
+    --depth M                Water depth of the breakwater preset in m [default: 0.266].
+    --set KEY=VALUE          As for run (case files only).
 
 OTHER:
     -h, --help               Prints this help.
     -V, --version            Prints the version.
 
 EXIT STATUS:
-    0 success, 1 run-time failure (a step, the solver set-up or output), 2 bad command line.
+    0 success; 1 failure (an invalid case file, the solver set-up, a step, output); 2 bad command
+    line. Errors are printed as one line; what was written before stays readable.
 ";
 
 /// Why the program stops.
@@ -59,12 +88,6 @@ enum CliError {
     Usage(String),
     /// Run-time failure: exit status 1.
     Run(String),
-}
-
-impl From<OutputError> for CliError {
-    fn from(e: OutputError) -> Self {
-        CliError::Run(e.to_string())
-    }
 }
 
 fn main() -> ExitCode {
@@ -109,28 +132,133 @@ fn run(args: &[String]) -> Result<(), CliError> {
             println!("mdbc-isph {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
-        "dambreak" => simulate_command(dambreak_case(), rest, 0.45, 0.01),
-        "still-water" => simulate_command(still_water_case(), rest, 5.0, 0.1),
+        "run" => run_command(None, rest),
+        "dambreak" => run_command(
+            Some(BuiltIn {
+                source: "cases/dambreak_lobovsky.toml (built in)",
+                text: DAMBREAK_CASE,
+                defaults: &[
+                    ("parameters.dx", "0.01"),
+                    ("t_end", "1.0"),
+                    ("output.frame_interval", "0.01"),
+                ],
+            }),
+            rest,
+        ),
+        "still-water" => run_command(
+            Some(BuiltIn {
+                source: "cases/still_water.toml (built in)",
+                text: STILL_WATER_CASE,
+                defaults: &[],
+            }),
+            rest,
+        ),
         "geometry" => geometry_command(rest),
+        "validate" => validate_command(rest),
         other => Err(CliError::Usage(format!("unknown subcommand `{other}`"))),
     }
 }
 
-/// Parsed `--flag value` pairs and positional arguments.
+/// `validate dambreak --out DIR [--band FILE] [--report-only] [run options]`: runs the built-in
+/// Lobovsky case as its file sets it (dx = 5 mm, 3 s) unless overridden, then writes
+/// `DIR/report.md` and the plots against the measurements.
+fn validate_command(args: &[String]) -> Result<(), CliError> {
+    let Some((case, rest)) = args.split_first() else {
+        return Err(CliError::Usage(
+            "validate needs a case name: `validate dambreak --out DIR`".into(),
+        ));
+    };
+    if case != "dambreak" {
+        return Err(CliError::Usage(format!(
+            "unknown validation case `{case}` (known: dambreak)"
+        )));
+    }
+    let mut run_args = Vec::new();
+    let mut band = None;
+    let mut report_only = false;
+    let mut out = None;
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--band" => {
+                let v = it
+                    .next()
+                    .ok_or_else(|| CliError::Usage("option `--band` needs a value".into()))?;
+                band = Some(PathBuf::from(v));
+            }
+            "--report-only" => report_only = true,
+            _ => {
+                if a == "--out" {
+                    out = it.clone().next().cloned();
+                } else if let Some(v) = a.strip_prefix("--out=") {
+                    out = Some(v.to_string());
+                }
+                run_args.push(a.clone());
+            }
+        }
+    }
+    let out = PathBuf::from(
+        out.ok_or_else(|| CliError::Usage("option `--out` is required".into()))?,
+    );
+    // A run that stops early still leaves its probe log: the report then covers what was
+    // simulated (and says so), and the run's error is returned after it.
+    let ran = if report_only {
+        Ok(())
+    } else {
+        run_command(
+            Some(BuiltIn {
+                source: "cases/dambreak_lobovsky.toml (built in)",
+                text: DAMBREAK_CASE,
+                defaults: &[],
+            }),
+            &run_args,
+        )
+    };
+    if let Err(CliError::Usage(m)) = ran {
+        return Err(CliError::Usage(m));
+    }
+    let summary =
+        mdbc_isph::validation::write_report(&out.join("probes.csv"), band.as_deref(), &out)
+            .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
+    println!("report: {}", summary.report.display());
+    ran
+}
+
+/// A built-in case and the overrides its subcommand applies before the user's.
+struct BuiltIn {
+    source: &'static str,
+    text: &'static str,
+    defaults: &'static [(&'static str, &'static str)],
+}
+
+/// Parsed command-line flags and positional arguments.
 struct Flags {
     values: HashMap<String, String>,
+    switches: Vec<String>,
+    sets: Vec<String>,
     positional: Vec<String>,
 }
 
 impl Flags {
-    /// Parses `--flag value` and `--flag=value`; every flag takes a value and must be in
-    /// `allowed`.
-    fn parse(args: &[String], allowed: &[&str]) -> Result<Self, CliError> {
-        let mut values = HashMap::new();
-        let mut positional = Vec::new();
+    /// Parses `--flag value`, `--flag=value`, the switches in `switches` (no value) and any
+    /// number of `--set KEY=VALUE`; other flags must be in `allowed`, at most once each.
+    fn parse(args: &[String], allowed: &[&str], switches: &[&str]) -> Result<Self, CliError> {
+        let mut f = Flags {
+            values: HashMap::new(),
+            switches: Vec::new(),
+            sets: Vec::new(),
+            positional: Vec::new(),
+        };
         let mut it = args.iter();
         while let Some(a) = it.next() {
             if let Some(body) = a.strip_prefix("--") {
+                if switches.contains(&body) {
+                    if f.switches.iter().any(|s| s == body) {
+                        return Err(CliError::Usage(format!("option `--{body}` given twice")));
+                    }
+                    f.switches.push(body.to_string());
+                    continue;
+                }
                 let (name, value) = match body.split_once('=') {
                     Some((n, v)) => (n.to_string(), v.to_string()),
                     None => {
@@ -146,33 +274,45 @@ impl Flags {
                 if !allowed.contains(&name.as_str()) {
                     return Err(CliError::Usage(format!("unknown option `--{name}`")));
                 }
-                if values.insert(name.clone(), value).is_some() {
+                if name == "set" {
+                    f.sets.push(value);
+                } else if f.values.insert(name.clone(), value).is_some() {
                     return Err(CliError::Usage(format!("option `--{name}` given twice")));
                 }
             } else if a.starts_with('-') && a.len() > 1 && a.parse::<f64>().is_err() {
                 return Err(CliError::Usage(format!("unknown option `{a}`")));
             } else {
-                positional.push(a.clone());
+                f.positional.push(a.clone());
             }
         }
-        Ok(Self { values, positional })
+        Ok(f)
     }
 
-    /// A positive finite number, or `default` when the flag is absent.
-    fn positive(&self, name: &str, default: Real) -> Result<Real, CliError> {
+    fn switch(&self, name: &str) -> bool {
+        self.switches.iter().any(|s| s == name)
+    }
+
+    /// A positive finite number, when the flag is given.
+    fn positive(&self, name: &str) -> Result<Option<Real>, CliError> {
+        self.number(name, false)
+    }
+
+    /// A finite number > 0 (or >= 0 with `zero_ok`), when the flag is given.
+    fn number(&self, name: &str, zero_ok: bool) -> Result<Option<Real>, CliError> {
         match self.values.get(name) {
-            None => Ok(default),
+            None => Ok(None),
             Some(s) => match s.trim().parse::<Real>() {
-                Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Ok(v) if v.is_finite() && (v > 0.0 || zero_ok && v == 0.0) => Ok(Some(v)),
                 Ok(_) => Err(CliError::Usage(format!(
-                    "`--{name} {s}`: must be a positive finite number"
+                    "`--{name} {s}`: must be a {} finite number",
+                    if zero_ok { "non-negative" } else { "positive" }
                 ))),
                 Err(_) => Err(CliError::Usage(format!("`--{name} {s}`: not a number"))),
             },
         }
     }
 
-    /// A positive integer, or `None` when the flag is absent.
+    /// A positive integer, when the flag is given.
     fn count(&self, name: &str) -> Result<Option<usize>, CliError> {
         match self.values.get(name) {
             None => Ok(None),
@@ -192,371 +332,272 @@ impl Flags {
             .map(String::as_str)
             .ok_or_else(|| CliError::Usage(format!("option `--{name}` is required")))
     }
-}
 
-/// What a probe column measures.
-enum Probe {
-    /// `Solver::pressure_at` at a point, Pa.
-    Pressure(Vector),
-    /// `Solver::surface_elevation` at a horizontal position, m.
-    Elevation(Real),
-    /// Largest x of the fluid particles less than `2 dx` above the floor at height `floor`, m.
-    Front {
-        /// Height of the floor in m.
-        floor: Real,
-    },
-}
-
-/// A test case: its geometry and probes.
-struct Case {
-    name: &'static str,
-    geometry: Geometry,
-    probes: Vec<(&'static str, Probe)>,
-}
-
-fn dambreak_case() -> Case {
-    let x_wall = presets::LOBOVSKY_LENGTH;
-    let mut probes = Vec::new();
-    for (name, y) in [("P1", 0.003), ("P2", 0.015), ("P3", 0.03), ("P4", 0.08)] {
-        probes.push((name, Probe::Pressure(Vector::new(x_wall, y))));
-    }
-    for (name, x) in [("H1", 0.3), ("H2", 0.865), ("H3", 1.114), ("H4", 1.3625)] {
-        probes.push((name, Probe::Elevation(x)));
-    }
-    probes.push(("front", Probe::Front { floor: 0.0 }));
-    Case {
-        name: "dambreak",
-        geometry: presets::lobovsky_tank(),
-        probes,
+    /// The `--set` overrides.
+    fn overrides(&self) -> Result<Vec<Override>, CliError> {
+        self.sets
+            .iter()
+            .map(|s| Override::parse(s).map_err(|m| CliError::Usage(format!("--set {m}"))))
+            .collect()
     }
 }
 
-fn still_water_case() -> Case {
-    Case {
-        name: "still-water",
-        geometry: presets::still_tank(1.0, 0.5, 0.7),
-        probes: vec![
-            ("p_bottom", Probe::Pressure(Vector::new(0.5, 0.0))),
-            ("eta_mid", Probe::Elevation(0.5)),
+fn run_command(built_in: Option<BuiltIn>, args: &[String]) -> Result<(), CliError> {
+    let flags = Flags::parse(
+        args,
+        &[
+            "out",
+            "dx",
+            "t-end",
+            "frame-interval",
+            "checkpoint-every",
+            "threads",
+            "set",
         ],
+        &["resume", "quiet"],
+    )?;
+    let user_overrides = flags.overrides()?;
+    let out = PathBuf::from(flags.required("out")?);
+    let threads = flags.count("threads")?;
+    let quiet = flags.switch("quiet");
+    let resume = flags.switch("resume");
+    let mut overrides: Vec<Override> = built_in
+        .as_ref()
+        .map(|b| {
+            b.defaults
+                .iter()
+                .map(|(k, v)| Override::new(*k, *v))
+                .collect()
+        })
+        .unwrap_or_default();
+    for (flag, key) in [
+        ("dx", "parameters.dx"),
+        ("t-end", "t_end"),
+        ("frame-interval", "output.frame_interval"),
+    ] {
+        if let Some(v) = flags.positive(flag)? {
+            overrides.push(Override::new(key, format!("{v:?}")));
+        }
     }
-}
-
-/// Settings of a simulation run.
-struct RunSettings {
-    dx: Real,
-    t_end: Real,
-    frame_interval: Real,
-    out: PathBuf,
-}
-
-fn simulate_command(
-    case: Case,
-    args: &[String],
-    t_end_default: Real,
-    frame_default: Real,
-) -> Result<(), CliError> {
-    let flags = Flags::parse(args, &["out", "dx", "t-end", "frame-interval", "threads"])?;
-    if let Some(p) = flags.positional.first() {
-        return Err(CliError::Usage(format!("unexpected argument `{p}`")));
+    if let Some(v) = flags.number("checkpoint-every", true)? {
+        overrides.push(Override::new(
+            "output.checkpoint_interval",
+            format!("{v:?}"),
+        ));
     }
-    let settings = RunSettings {
-        dx: flags.positive("dx", 0.01)?,
-        t_end: flags.positive("t-end", t_end_default)?,
-        frame_interval: flags.positive("frame-interval", frame_default)?,
-        out: PathBuf::from(flags.required("out")?),
+    overrides.extend(user_overrides);
+
+    let (source, text) = match (&built_in, flags.positional.as_slice()) {
+        (Some(b), []) => (b.source.to_string(), b.text.to_string()),
+        (Some(_), [p, ..]) => return Err(CliError::Usage(format!("unexpected argument `{p}`"))),
+        (None, [path]) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CliError::Run(format!("{path}: cannot read the case file: {e}")))?;
+            (path.clone(), text)
+        }
+        (None, []) if resume => {
+            // The case as run, which the earlier run left in the directory.
+            let path = out.join(mdbc_isph::case::run::CASE_FILE);
+            let text = std::fs::read_to_string(&path).map_err(|e| {
+                CliError::Run(format!(
+                    "{}: cannot read the case file: {e}",
+                    path.display()
+                ))
+            })?;
+            (path.display().to_string(), text)
+        }
+        (None, []) => return Err(CliError::Usage("run needs a case file".into())),
+        (None, [_, extra, ..]) => {
+            return Err(CliError::Usage(format!("unexpected argument `{extra}`")))
+        }
     };
-    if let Some(n) = flags.count("threads")? {
+    let (case, as_run) = Case::parse_with_overrides(&text, &source, &overrides)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
             .map_err(|e| CliError::Run(format!("cannot start {n} threads: {e}")))?;
     }
-    simulate(&case, &settings)
-}
-
-/// Running totals over the steps.
-#[derive(Default)]
-struct Stats {
-    steps: u64,
-    iterations_sum: u64,
-    iterations_max: usize,
-    last: Option<StepReport>,
-    since_frame_sum: u64,
-    since_frame_steps: u64,
-}
-
-impl Stats {
-    fn add(&mut self, reports: Vec<StepReport>) {
-        for r in reports {
-            self.steps += 1;
-            self.iterations_sum += r.ppe_iterations as u64;
-            self.iterations_max = self.iterations_max.max(r.ppe_iterations);
-            self.since_frame_sum += r.ppe_iterations as u64;
-            self.since_frame_steps += 1;
-            self.last = Some(r);
-        }
+    let name = if case.name.is_empty() {
+        source.clone()
+    } else {
+        case.name.clone()
+    };
+    let started = Instant::now();
+    let runner = if resume {
+        Run::resume(&case, &as_run, &out)
+    } else {
+        Run::start(&case, &as_run, &out)
     }
-
-    fn mean(&self) -> Real {
-        if self.steps == 0 {
-            Real::NAN
-        } else {
-            self.iterations_sum as Real / self.steps as Real
-        }
-    }
-}
-
-fn sample(
-    solver: &Solver,
-    case: &Case,
-    dx: Real,
-    probes: &mut ProbeWriter,
-    row: &mut Vec<Real>,
-) -> Result<(), OutputError> {
-    row.clear();
-    for (_, probe) in &case.probes {
-        let v = match *probe {
-            Probe::Pressure(x) => solver.pressure_at(x),
-            Probe::Elevation(x) => solver.surface_elevation(x),
-            Probe::Front { floor } => {
-                let p = solver.particles();
-                p.position[..p.n_fluid]
-                    .iter()
-                    .filter(|r| r.y - floor < 2.0 * dx)
-                    .map(|r| r.x)
-                    .reduce(Real::max)
-            }
-        };
-        row.push(v.unwrap_or(Real::NAN));
-    }
-    probes.write_row(solver.time(), row)
-}
-
-fn progress(solver: &Solver, stats: &mut Stats, frame: usize) {
-    let p = solver.particles();
-    let n_free = p.free_surface[..p.n_fluid].iter().filter(|&&f| f).count();
-    let mut line = format!("frame {frame:4}  t = {:.5} s", solver.time());
-    if let Some(r) = &stats.last {
-        let mean = stats.since_frame_sum as Real / stats.since_frame_steps.max(1) as Real;
-        let _ = write!(
-            line,
-            "  dt = {:.3e} s  PPE iterations {} (mean {mean:.1} since last frame)  residual {:.1e}",
-            r.dt, r.ppe_iterations, r.ppe_residual
+    .map_err(|e| CliError::Run(e.to_string()))?;
+    if !quiet {
+        let p = runner.solver().particles();
+        eprintln!(
+            "{name}: {} fluid particles, {} dummies, dx = {} m, {} t = {} s to {} s, {} threads, output in {}",
+            p.n_fluid,
+            p.n_dummy(),
+            runner.solver().parameters().dx,
+            if resume { "resuming at" } else { "from" },
+            runner.solver().time(),
+            case.t_end,
+            rayon::current_num_threads(),
+            out.display()
         );
     }
-    let _ = write!(
-        line,
-        "  fluid {} (free surface {n_free})  dummies {}",
-        p.n_fluid,
-        p.n_dummy()
-    );
-    eprintln!("{line}");
-    stats.since_frame_sum = 0;
-    stats.since_frame_steps = 0;
-}
-
-fn simulate(case: &Case, s: &RunSettings) -> Result<(), CliError> {
-    let start = Instant::now();
-    let params = Parameters {
-        dx: s.dx,
-        ..Parameters::default()
-    };
-    let mut solver = Solver::new(params, &case.geometry)
-        .map_err(|e| CliError::Run(format!("cannot set up the {} case: {e}", case.name)))?;
-    let mut out = OutputDir::create(&s.out)?;
-    let names: Vec<&str> = case.probes.iter().map(|(n, _)| *n).collect();
-    let mut probes = out.probe_writer("probes.csv", &names)?;
-    let n_fluid = solver.particles().n_fluid;
-    let n_dummy = solver.particles().n_dummy();
-    eprintln!(
-        "{}: {n_fluid} fluid particles, {n_dummy} dummies, dx = {} m, t_end = {} s, {} threads, output in {}",
-        case.name,
-        s.dx,
-        s.t_end,
-        rayon::current_num_threads(),
-        s.out.display()
-    );
-
-    let mut stats = Stats::default();
-    let mut row = Vec::with_capacity(names.len());
-    let eps = 1e-9 * s.t_end.max(1.0);
-    sample(&solver, case, s.dx, &mut probes, &mut row)?;
-    out.write_frame(solver.time(), &solver.fields())?;
-    progress(&solver, &mut stats, 0);
-    let mut frame_index: u64 = 1;
-    let mut failure = None;
-    while solver.time() < s.t_end - eps {
-        let next_frame = (frame_index as Real * s.frame_interval).min(s.t_end);
-        let remaining = next_frame - solver.time();
-        // Land on frame times without perturbing the adaptive step more than needed: when the
-        // next frame is within one step, take a step shortened onto it; within two steps, take
-        // half the remainder first, so that no step is much shorter than the others.
-        let result = match stats.last.as_ref().map(|r| r.dt) {
-            Some(dt) if remaining <= dt * (1.0 + 1e-9) => solver.advance_to(next_frame),
-            Some(dt) if remaining < 2.0 * dt => solver.advance_to(solver.time() + 0.5 * remaining),
-            _ => solver.step().map(|r| vec![r]),
-        };
-        match result {
-            Ok(reports) => stats.add(reports),
-            Err(e) => {
-                failure = Some(e.to_string());
-                break;
-            }
-        }
-        sample(&solver, case, s.dx, &mut probes, &mut row)?;
-        if solver.time() >= next_frame - eps {
-            out.write_frame(solver.time(), &solver.fields())?;
-            progress(&solver, &mut stats, out.frames().len() - 1);
-            while frame_index as Real * s.frame_interval <= solver.time() + eps {
-                frame_index += 1;
-            }
-        }
+    let mut bar = ProgressLine::new(!quiet && std::io::stderr().is_terminal());
+    let outcome = runner.run(|p| bar.update(p));
+    bar.clear();
+    let outcome = outcome.map_err(|e| CliError::Run(e.to_string()))?;
+    let s = &outcome.summary;
+    if !quiet {
+        eprintln!(
+            "{name}: {} at t = {} s after {} steps in {:.1} s; PPE iterations mean {}, max {}; {} frames; summary in {}",
+            if outcome.failure.is_some() { "stopped" } else { "done" },
+            s["t_reached"],
+            s["steps"],
+            started.elapsed().as_secs_f64(),
+            s["ppe_iterations"]["mean"]
+                .as_f64()
+                .map_or("-".into(), |m| format!("{m:.1}")),
+            s["ppe_iterations"]["max"],
+            s["frames"],
+            out.join(mdbc_isph::case::run::SUMMARY_FILE).display()
+        );
     }
-    if let Some(e) = &failure {
-        eprintln!("step failed: {e}");
-        // Keep the last good state as a frame, unless it is the last frame already.
-        let last_time = out.frames().last().map(|f| f.time);
-        if last_time != Some(solver.time()) {
-            out.write_frame(solver.time(), &solver.fields())?;
-        }
-    }
-    let wall = start.elapsed().as_secs_f64();
-    let summary = summary_json(case, s, &solver, &stats, &out, wall, failure.as_deref());
-    let summary_path = out.write_file("summary.json", summary.as_bytes())?;
-    eprintln!(
-        "{}: {} steps to t = {:.6} s in {wall:.2} s wall-clock; PPE iterations mean {:.1}, max {}; {} frames; summary in {}",
-        if failure.is_some() { "stopped" } else { "done" },
-        stats.steps,
-        solver.time(),
-        stats.mean(),
-        stats.iterations_max,
-        out.frames().len(),
-        summary_path.display()
-    );
-    match failure {
+    match outcome.failure {
         Some(e) => Err(CliError::Run(format!(
-            "the {} run stopped at t = {:.6} s: {e}",
-            case.name,
-            solver.time()
+            "{name}: the run stopped at t = {} s: {e}",
+            s["t_reached"]
         ))),
         None => Ok(()),
     }
 }
 
-/// A JSON number, or `null` when not finite.
-fn json_number(v: Real) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        "null".into()
-    }
+/// A one-line progress display on stderr, redrawn at most ten times a second.
+struct ProgressLine {
+    enabled: bool,
+    last: Option<Instant>,
+    drawn: bool,
 }
 
-/// A JSON string literal.
-fn json_string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => out.push_str("\\r"),
-            '\t' => out.push_str("\\t"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
+impl ProgressLine {
+    fn new(enabled: bool) -> Self {
+        Self {
+            enabled,
+            last: None,
+            drawn: false,
         }
     }
-    out.push('"');
-    out
+
+    fn update(&mut self, p: &Progress) {
+        if !self.enabled || self.last.is_some_and(|t| t.elapsed().as_secs_f64() < 0.1) {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let rate = p.session_steps as Real / p.elapsed.max(1e-9);
+        let sim_rate = (p.time - p.session_start) / p.elapsed.max(1e-9);
+        let eta = if sim_rate > 0.0 {
+            duration((p.t_end - p.time).max(0.0) / sim_rate)
+        } else {
+            "-".into()
+        };
+        let width = 24usize;
+        let filled = ((p.time / p.t_end).clamp(0.0, 1.0) * width as Real) as usize;
+        let line = format!(
+            "[{}{}] t = {:.4}/{} s  dt = {:.2e} s  {:.1} steps/s  PPE {} it  frames {}  ETA {eta}",
+            "#".repeat(filled),
+            "-".repeat(width - filled),
+            p.time,
+            p.t_end,
+            p.dt,
+            rate,
+            p.ppe_iterations,
+            p.frames,
+        );
+        let mut err = std::io::stderr().lock();
+        let _ = write!(err, "\r\x1b[2K{line}");
+        let _ = err.flush();
+        self.drawn = true;
+    }
+
+    fn clear(&mut self) {
+        if self.drawn {
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r\x1b[2K");
+            let _ = err.flush();
+            self.drawn = false;
+        }
+    }
 }
 
-fn summary_json(
-    case: &Case,
-    s: &RunSettings,
-    solver: &Solver,
-    stats: &Stats,
-    out: &OutputDir,
-    wall: Real,
-    failure: Option<&str>,
-) -> String {
-    let p = solver.particles();
-    let mut j = String::from("{\n");
-    let mut field = |name: &str, value: String| {
-        let _ = writeln!(j, "  {}: {value},", json_string(name));
-    };
-    field("case", json_string(case.name));
-    field("crate_version", json_string(env!("CARGO_PKG_VERSION")));
-    field(
-        "status",
-        json_string(if failure.is_some() {
-            "failed"
-        } else {
-            "completed"
-        }),
-    );
-    field("error", failure.map_or("null".into(), json_string));
-    field("dx", json_number(s.dx));
-    field("t_end", json_number(s.t_end));
-    field("t_reached", json_number(solver.time()));
-    field("frame_interval", json_number(s.frame_interval));
-    field("frames", out.frames().len().to_string());
-    field("threads", rayon::current_num_threads().to_string());
-    field(
-        "particles",
-        format!(
-            "{{\"fluid\": {}, \"dummy\": {}, \"total\": {}}}",
-            p.n_fluid,
-            p.n_dummy(),
-            p.len()
-        ),
-    );
-    field("steps", stats.steps.to_string());
-    field("wall_clock_s", json_number(wall));
-    let _ = write!(
-        j,
-        "  \"ppe_iterations\": {{\"mean\": {}, \"max\": {}}}\n}}\n",
-        json_number(stats.mean()),
-        stats.iterations_max
-    );
-    j
+/// `1h 02m`, `3m 05s`, `12s`.
+fn duration(s: Real) -> String {
+    let s = s.round() as u64;
+    if s >= 3600 {
+        format!("{}h {:02}m", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{}m {:02}s", s / 60, s % 60)
+    } else {
+        format!("{s}s")
+    }
 }
 
 fn geometry_command(args: &[String]) -> Result<(), CliError> {
-    let flags = Flags::parse(args, &["dx", "depth", "svg"])?;
+    let flags = Flags::parse(args, &["dx", "depth", "svg", "set"], &[])?;
     let name = match flags.positional.as_slice() {
         [n] => n.as_str(),
         [] => {
             return Err(CliError::Usage(
-                "geometry needs a case: lobovsky, still or breakwater".into(),
+                "geometry needs a case file or a preset: lobovsky, still or breakwater".into(),
             ))
         }
         [_, extra, ..] => return Err(CliError::Usage(format!("unexpected argument `{extra}`"))),
     };
-    let dx = flags.positive("dx", 0.005)?;
-    let depth = flags.positive("depth", 0.266)?;
+    let preset = matches!(name, "lobovsky" | "still" | "breakwater");
+    let is_case = !preset && (name.ends_with(".toml") || Path::new(name).is_file());
+    if !preset && !is_case {
+        return Err(CliError::Usage(format!(
+            "unknown geometry `{name}`: expected a case file (.toml), lobovsky, still or breakwater"
+        )));
+    }
     if name != "breakwater" && flags.values.contains_key("depth") {
         return Err(CliError::Usage(
             "`--depth` applies to the breakwater only".into(),
         ));
     }
+    if preset && !flags.sets.is_empty() {
+        return Err(CliError::Usage("`--set` applies to case files only".into()));
+    }
     let svg = PathBuf::from(flags.required("svg")?);
-    let geometry = match name {
-        "lobovsky" => presets::lobovsky_tank(),
-        "still" => presets::still_tank(1.0, 0.5, 0.7),
-        "breakwater" => presets::didier_breakwater(depth),
-        other => {
-            return Err(CliError::Usage(format!(
-                "unknown geometry `{other}`: expected lobovsky, still or breakwater"
-            )))
+    let dx_flag = flags.positive("dx")?;
+    let (geometry, generated, dx) = if is_case {
+        let mut overrides = Vec::new();
+        if let Some(dx) = dx_flag {
+            overrides.push(Override::new("parameters.dx", format!("{dx:?}")));
         }
+        overrides.extend(flags.overrides()?);
+        let (case, _) =
+            Case::load(Path::new(name), &overrides).map_err(|e| CliError::Run(e.to_string()))?;
+        let generated = case
+            .generate()
+            .map_err(|e| CliError::Run(format!("cannot generate the geometry of {name}: {e}")))?;
+        let dx = generated.dx;
+        (case.geometry(), generated, dx)
+    } else {
+        let dx = dx_flag.unwrap_or(0.005);
+        let depth = flags.positive("depth")?.unwrap_or(0.266);
+        let geometry = match name {
+            "lobovsky" => presets::lobovsky_tank(),
+            "still" => presets::still_tank(1.0, 0.5, 0.7),
+            _ => presets::didier_breakwater(depth),
+        };
+        let generated = geometry::generate(&geometry, dx, &GeometryOptions::default())
+            .map_err(|e| CliError::Run(format!("cannot generate the {name} geometry: {e}")))?;
+        (geometry, generated, dx)
     };
-    let generated = geometry::generate(&geometry, dx, &GeometryOptions::default())
-        .map_err(|e| CliError::Run(format!("cannot generate the {name} geometry: {e}")))?;
-    write_svg(&svg, &geometry::to_svg(&geometry, &generated))?;
+    output::write_atomic(&svg, geometry::to_svg(&geometry, &generated).as_bytes())
+        .map_err(|e| CliError::Run(e.to_string()))?;
     println!("geometry {name}, dx = {dx} m");
     println!("fluid particles: {}", generated.fluid.len());
     println!("dummies: {}", generated.dummies.len());
@@ -564,8 +605,4 @@ fn geometry_command(args: &[String]) -> Result<(), CliError> {
     println!("edges: {}", generated.edges.len());
     println!("svg: {}", svg.display());
     Ok(())
-}
-
-fn write_svg(path: &Path, svg: &str) -> Result<(), CliError> {
-    output::write_atomic(path, svg.as_bytes()).map_err(CliError::from)
 }

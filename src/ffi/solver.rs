@@ -7,8 +7,8 @@ use super::geometry::{parse_wall_id, MdbcGeometry};
 use super::params::MdbcParams;
 use super::ptr::{finite, input, out, slice_mut};
 use super::status::{copy_message, panic_message, run_quiet, Failure, FfiResult, MdbcStatus};
-use crate::geometry::{FluidSide, Geometry, Wall, WallMotion};
-use crate::math::{perp, Vector};
+use crate::geometry::{Geometry, Wall, WallMotion};
+use crate::math::Vector;
 use crate::output;
 use crate::params::Parameters;
 use crate::solver::{BuildError, Solver, StepError, StepReport};
@@ -145,38 +145,7 @@ impl Built {
     /// pieces of at most `dx / 2` sampled at their midpoints, `n` the unit normal of the segment
     /// towards the fluid, `p` the probe pressure of `pressure_at`, zero at dry samples.
     fn wall_force(&self, w: usize) -> Vector {
-        let wall = &self.walls[w];
-        let shift = self.displacement(w);
-        let side = match wall.fluid_side {
-            FluidSide::Left => 1.0,
-            FluidSide::Right => -1.0,
-        };
-        let n_pts = wall.points.len();
-        let n_seg = match (wall.closed, n_pts) {
-            (_, 0 | 1) => 0,
-            (true, n) => n,
-            (false, n) => n - 1,
-        };
-        let piece = 0.5 * self.solver.parameters().dx;
-        let mut force = Vector::zeros();
-        for s in 0..n_seg {
-            let a = wall.points[s] + shift;
-            let t = wall.points[(s + 1) % n_pts] + shift - a;
-            let len = t.norm();
-            if len == 0.0 {
-                continue;
-            }
-            let normal = perp(&t) * (side / len);
-            let m = (len / piece).ceil().max(1.0) as usize;
-            let ds = len / m as f64;
-            for k in 0..m {
-                let x = a + t * ((k as f64 + 0.5) / m as f64);
-                if let Some(p) = self.solver.pressure_at(x) {
-                    force -= normal * (p * ds);
-                }
-            }
-        }
-        force
+        crate::probes::wall_force(&self.solver, &self.walls[w], self.displacement(w))
     }
 }
 
@@ -674,5 +643,56 @@ pub unsafe extern "C" fn mdbc_solver_write_vtk(
             output::vtk::write_vtp(w, time, &fields)
         })
         .map_err(|e| Failure::new(MdbcStatus::IoError, e.to_string()))
+    }))
+}
+
+/// Chooses the solver of the pressure Poisson equation, by `name`: `"native"` (the default, the
+/// library's BiCGStab; `options` must be NULL or empty) or `"petsc"` (PETSc's KSP: BiCGStab with
+/// ILU(0) unless `options`, a PETSc options string such as `"-ksp_type gmres -pc_type gamg"`,
+/// says otherwise; docs/PETSC.md). Both use the tolerance and iteration limit of the
+/// parameters. `options` may be NULL for none. The solver must have its geometry.
+///
+/// Errors: `NULL_POINTER` (`solver` or `name`), `NO_GEOMETRY`, `INVALID_ARGUMENT` (an unknown
+/// name, a string that is not UTF-8, options that PETSc rejects or given to `"native"`),
+/// `NOT_BUILT` (`"petsc"` in a library built without the `petsc` feature). On error the solver
+/// keeps the linear solver it had.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `name` and `options` NULL or NUL-terminated strings.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_set_linear_solver(
+    solver: *mut MdbcSolver,
+    name: *const c_char,
+    options: *const c_char,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let text = |p: *const c_char, what: &str| -> Result<String, Failure> {
+            CStr::from_ptr(p).to_str().map(str::to_string).map_err(|_| {
+                Failure::new(
+                    MdbcStatus::InvalidArgument,
+                    format!("`{what}` is not valid UTF-8"),
+                )
+            })
+        };
+        if name.is_null() {
+            return Err(super::ptr::null("name"));
+        }
+        let name = text(name, "name")?;
+        let options = if options.is_null() {
+            String::new()
+        } else {
+            text(options, "options")?
+        };
+        let linear = crate::linsolve::backend_by_name(&name, &options, h.solver.parameters())
+            .map_err(|m| {
+                let status = if m == crate::linsolve::NO_PETSC {
+                    MdbcStatus::NotBuilt
+                } else {
+                    MdbcStatus::InvalidArgument
+                };
+                Failure::new(status, m)
+            })?;
+        h.solver.set_linear_solver(linear);
+        Ok(())
     }))
 }

@@ -47,11 +47,14 @@ pub enum MdbcStatus {
     NoGeometry = 16,
     /// The solver already has a geometry; it is left unchanged.
     GeometryAlreadySet = 17,
+    /// The library was built without the Cargo feature this call needs (the message names it),
+    /// for example `mdbc_solver_set_linear_solver` with `"petsc"` in a build without `petsc`.
+    NotBuilt = 18,
 }
 
 impl MdbcStatus {
     /// Every status, in number order.
-    pub const ALL: [MdbcStatus; 18] = [
+    pub const ALL: [MdbcStatus; 19] = [
         Self::Ok,
         Self::NullPointer,
         Self::InvalidArgument,
@@ -70,6 +73,7 @@ impl MdbcStatus {
         Self::IoError,
         Self::NoGeometry,
         Self::GeometryAlreadySet,
+        Self::NotBuilt,
     ];
 
     /// The name of the code as it appears in the header, NUL-terminated.
@@ -93,6 +97,7 @@ impl MdbcStatus {
             Self::IoError => "MDBC_STATUS_IO_ERROR\0",
             Self::NoGeometry => "MDBC_STATUS_NO_GEOMETRY\0",
             Self::GeometryAlreadySet => "MDBC_STATUS_GEOMETRY_ALREADY_SET\0",
+            Self::NotBuilt => "MDBC_STATUS_NOT_BUILT\0",
         }
     }
 }

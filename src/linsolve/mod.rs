@@ -10,6 +10,9 @@ mod csr;
 mod precond;
 pub mod vecops;
 
+#[cfg(feature = "petsc")]
+pub mod petsc;
+
 pub use bicgstab::{BiCgStab, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{Ilu0, Jacobi, Preconditioner};
@@ -58,6 +61,9 @@ pub enum SolveError {
     /// solver parameter is invalid.
     #[error("invalid input: {0}")]
     InvalidInput(String),
+    /// An external solver library (the PETSc backend) reported an error; the message is its own.
+    #[error("linear solver backend failed: {0}")]
+    Backend(String),
 }
 
 /// A solver for `A x = b`.
@@ -70,3 +76,89 @@ pub trait LinearSolver: Send {
     /// Short human-readable name, e.g. `"bicgstab+ilu0"`.
     fn name(&self) -> String;
 }
+
+/// Builds the PPE solver named `name` for the parameters `params`.
+///
+/// - `"native"`: the [`BiCgStab`] that [`Solver`](crate::Solver) builds by default, with
+///   `params.ppe_tolerance`, `params.ppe_max_iterations` and `params.ppe_preconditioner`.
+///   `options` must be empty (or blank): the native solver takes no options string.
+/// - `"petsc"`: the PETSc KSP backend ([`petsc::PetscKsp`], BiCGS with ILU by default) with the
+///   same tolerance and iteration limit, and `options` as PETSc command-line options (for
+///   example `"-ksp_type gmres -pc_type gamg"`), applied under a private prefix so the host's
+///   own PETSc options are untouched. Available only in builds with the `petsc` Cargo feature.
+///
+/// Names are matched exactly (lower case).
+///
+/// # Errors
+///
+/// A message for an unknown name, options given to the native solver, invalid parameters
+/// (`ppe_tolerance`, `ppe_max_iterations`), a PETSc failure (for example an unknown KSP or PC
+/// type), or `"petsc"` in a build without the `petsc` feature.
+pub fn backend_by_name(
+    name: &str,
+    options: &str,
+    params: &crate::Parameters,
+) -> Result<Box<dyn LinearSolver>, String> {
+    match name {
+        "native" => {
+            if !options.trim().is_empty() {
+                return Err(format!(
+                    "the native linear solver takes no options, got {options:?}"
+                ));
+            }
+            Ok(Box::new(native_from_params(params)?))
+        }
+        "petsc" => petsc_backend(options, params),
+        other => Err(format!(
+            "unknown linear solver {other:?}: expected \"native\" or \"petsc\""
+        )),
+    }
+}
+
+/// The native BiCGStab configured from `params`, as [`Solver`](crate::Solver) builds it.
+fn native_from_params(params: &crate::Parameters) -> Result<BiCgStab, String> {
+    check_ppe_params(params)?;
+    let mut linear = BiCgStab::default();
+    linear.tolerance = params.ppe_tolerance;
+    linear.max_iterations = params.ppe_max_iterations;
+    linear.preconditioner = match params.ppe_preconditioner {
+        crate::params::PpePreconditioner::Jacobi => Preconditioner::Jacobi,
+        crate::params::PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
+    };
+    Ok(linear)
+}
+
+/// The checks [`Parameters::validate`](crate::Parameters::validate) makes on the PPE settings.
+fn check_ppe_params(params: &crate::Parameters) -> Result<(), String> {
+    let tol = params.ppe_tolerance;
+    if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+        return Err(format!("ppe_tolerance must lie in (0, 1), got {tol}"));
+    }
+    if params.ppe_max_iterations == 0 {
+        return Err("ppe_max_iterations must be at least 1".to_string());
+    }
+    Ok(())
+}
+
+#[cfg(feature = "petsc")]
+fn petsc_backend(
+    options: &str,
+    params: &crate::Parameters,
+) -> Result<Box<dyn LinearSolver>, String> {
+    check_ppe_params(params)?;
+    let ksp = petsc::PetscKsp::new(options, params.ppe_tolerance, params.ppe_max_iterations)
+        .map_err(|e| e.to_string())?;
+    Ok(Box::new(ksp))
+}
+
+#[cfg(not(feature = "petsc"))]
+fn petsc_backend(
+    _options: &str,
+    _params: &crate::Parameters,
+) -> Result<Box<dyn LinearSolver>, String> {
+    Err(NO_PETSC.to_string())
+}
+
+/// The message of [`backend_by_name`] for `"petsc"` in a build without the `petsc` feature.
+pub const NO_PETSC: &str =
+    "this build of mdbc_isph has no PETSc support: rebuild with --features petsc";

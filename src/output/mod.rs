@@ -1,5 +1,6 @@
 //! Result output: particle frames as VTK XML PolyData with a `.pvd` time collection, probe time
-//! series as CSV, and atomic file writing.
+//! series as CSV, and atomic file writing; with the feature `hdf5`, the whole run in one HDF5 file
+//! (`hdf5::Hdf5Output`).
 //!
 //! Every file except the CSV probe log is written atomically: the content goes to
 //! `<name>.tmp` in the same directory, is flushed and synced to disk, and only then renamed over
@@ -22,6 +23,8 @@
 //! ```
 
 pub mod csv;
+#[cfg(feature = "hdf5")]
+pub mod hdf5;
 pub mod vtk;
 
 pub use csv::ProbeWriter;
