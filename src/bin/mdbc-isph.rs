@@ -197,9 +197,8 @@ fn validate_command(args: &[String]) -> Result<(), CliError> {
             }
         }
     }
-    let out = PathBuf::from(
-        out.ok_or_else(|| CliError::Usage("option `--out` is required".into()))?,
-    );
+    let out =
+        PathBuf::from(out.ok_or_else(|| CliError::Usage("option `--out` is required".into()))?);
     // A run that stops early still leaves its probe log: the report then covers what was
     // simulated (and says so), and the run's error is returned after it.
     let ran = if report_only {
