@@ -379,6 +379,7 @@ static void test_create_then_set_geometry(const MdbcParams *good, const MdbcGeom
     EXPECT_S(s, mdbc_solver_set_wall_velocity(s, PADDLE_ID, 0.1, 0.0), MDBC_STATUS_NO_GEOMETRY);
     EXPECT_S(s, mdbc_solver_wall_force(s, TANK_ID, &fx, &fy), MDBC_STATUS_NO_GEOMETRY);
     EXPECT_S(s, mdbc_solver_write_vtk(s, "api_test_unset.vtp"), MDBC_STATUS_NO_GEOMETRY);
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, "native", NULL), MDBC_STATUS_NO_GEOMETRY);
 
     /* set_geometry: NULL handle, NULL geometry. */
     EXPECT(mdbc_solver_set_geometry(NULL, g), MDBC_STATUS_NULL_POINTER);
@@ -587,6 +588,44 @@ static void test_solver(MdbcSolver *s) {
     check_steps(s);
 }
 
+/*
+ * The PPE solver by name: bad arguments, "native" with and without an (empty) options string,
+ * and "petsc": with bad options, then good ones, in a library built with the `petsc` feature;
+ * NOT_BUILT otherwise. Each accepted choice takes a step; the solver ends on "native".
+ */
+static void test_linear_solver(MdbcSolver *s) {
+    MdbcStatus st;
+    EXPECT(mdbc_solver_set_linear_solver(NULL, "native", NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, NULL, NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, "nonsense", NULL), MDBC_STATUS_INVALID_ARGUMENT);
+    CHECK(thread_message_contains("nonsense"));
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, "\xff", NULL), MDBC_STATUS_INVALID_ARGUMENT);
+    CHECK(thread_message_contains("UTF-8"));
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, "native", "-ksp_type gmres"),
+             MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT_S(s, mdbc_solver_set_linear_solver(s, "petsc", "\xff"), MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT(mdbc_solver_set_linear_solver(s, "native", NULL), MDBC_STATUS_OK);
+    check_steps(s);
+    EXPECT(mdbc_solver_set_linear_solver(s, "native", ""), MDBC_STATUS_OK);
+    check_steps(s);
+    st = mdbc_solver_set_linear_solver(s, "petsc", NULL);
+    if (st == MDBC_STATUS_NOT_BUILT) {
+        CHECK(thread_message_contains("--features petsc"));
+        CHECK(solver_message_set(s));
+    } else {
+        CHECK(st == MDBC_STATUS_OK);
+        check_steps(s);
+        EXPECT_S(s, mdbc_solver_set_linear_solver(s, "petsc", "-pc_type nonsense"),
+                 MDBC_STATUS_INVALID_ARGUMENT);
+        CHECK(thread_message_contains("nonsense"));
+        EXPECT(mdbc_solver_set_linear_solver(s, "petsc", "-ksp_type gmres -pc_type jacobi"),
+               MDBC_STATUS_OK);
+        check_steps(s);
+    }
+    EXPECT(mdbc_solver_set_linear_solver(s, "native", NULL), MDBC_STATUS_OK);
+    check_steps(s);
+}
+
 int main(void) {
     MdbcParams params;
     MdbcGeometry *g;
@@ -604,6 +643,7 @@ int main(void) {
     test_create_then_set_geometry(&params, g);
     mdbc_geometry_free(g);
     test_solver(s);
+    test_linear_solver(s);
     mdbc_solver_free(s);
     mdbc_solver_free(NULL);
     printf("api_test: %d checks passed\n", checks);

@@ -98,6 +98,11 @@ enum MdbcStatus
    * The solver already has a geometry; it is left unchanged.
    */
   MDBC_STATUS_GEOMETRY_ALREADY_SET = 17,
+  /**
+   * The library was built without the Cargo feature this call needs (the message names it),
+   * for example `mdbc_solver_set_linear_solver` with `"petsc"` in a build without `petsc`.
+   */
+  MDBC_STATUS_NOT_BUILT = 18,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -780,6 +785,25 @@ MdbcStatus mdbc_solver_wall_force(struct MdbcSolver *solver,
  * `solver` must be NULL or a live handle; `path` NULL or a NUL-terminated string.
  */
 MdbcStatus mdbc_solver_write_vtk(struct MdbcSolver *solver, const char *path);
+
+/**
+ * Chooses the solver of the pressure Poisson equation, by `name`: `"native"` (the default, the
+ * library's BiCGStab; `options` must be NULL or empty) or `"petsc"` (PETSc's KSP: BiCGStab with
+ * ILU(0) unless `options`, a PETSc options string such as `"-ksp_type gmres -pc_type gamg"`,
+ * says otherwise; docs/PETSC.md). Both use the tolerance and iteration limit of the
+ * parameters. `options` may be NULL for none. The solver must have its geometry.
+ *
+ * Errors: `NULL_POINTER` (`solver` or `name`), `NO_GEOMETRY`, `INVALID_ARGUMENT` (an unknown
+ * name, a string that is not UTF-8, options that PETSc rejects or given to `"native"`),
+ * `NOT_BUILT` (`"petsc"` in a library built without the `petsc` feature). On error the solver
+ * keeps the linear solver it had.
+ *
+ * # Safety
+ * `solver` must be NULL or a live handle; `name` and `options` NULL or NUL-terminated strings.
+ */
+MdbcStatus mdbc_solver_set_linear_solver(struct MdbcSolver *solver,
+                                         const char *name,
+                                         const char *options);
 
 /**
  * Copies this thread's last error message (the message of the most recent failed call on this

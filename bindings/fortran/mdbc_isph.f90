@@ -37,6 +37,7 @@ module mdbc_isph
   integer(c_int32_t), parameter, public :: MDBC_STATUS_IO_ERROR = 15
   integer(c_int32_t), parameter, public :: MDBC_STATUS_NO_GEOMETRY = 16
   integer(c_int32_t), parameter, public :: MDBC_STATUS_GEOMETRY_ALREADY_SET = 17
+  integer(c_int32_t), parameter, public :: MDBC_STATUS_NOT_BUILT = 18
 
   !> Arguments of add_wall and fields of mdbc_params_t.
   integer(c_int32_t), parameter, public :: MDBC_FLUID_SIDE_LEFT = 0
@@ -134,6 +135,7 @@ module mdbc_isph
     procedure :: set_wall_velocity => solver_set_wall_velocity
     procedure :: wall_force => solver_wall_force
     procedure :: write_vtk => solver_write_vtk
+    procedure :: set_linear_solver => solver_set_linear_solver
     procedure :: destroy => solver_destroy
     final :: solver_final
   end type mdbc_solver
@@ -357,6 +359,13 @@ module mdbc_isph
       type(c_ptr), value, intent(in) :: solver
       character(kind=c_char), intent(in) :: path(*)
     end function c_solver_write_vtk
+
+    integer(c_int32_t) function c_solver_set_linear_solver(solver, name, options) &
+        bind(c, name="mdbc_solver_set_linear_solver")
+      import :: c_ptr, c_int32_t, c_char
+      type(c_ptr), value, intent(in) :: solver
+      character(kind=c_char), intent(in) :: name(*), options(*)
+    end function c_solver_set_linear_solver
 
     integer(c_size_t) function c_strlen(s) bind(c, name="strlen")
       import :: c_ptr, c_size_t
@@ -750,6 +759,25 @@ contains
     call report(c_solver_write_vtk(self%ptr, trim(path)//c_null_char), 'write_vtk', &
       stat, errmsg)
   end subroutine solver_write_vtk
+
+  !> Chooses the PPE solver: name 'native' (the default BiCGStab, no options) or 'petsc'
+  !> (PETSc's KSP, BiCGStab with ILU(0) unless options, a PETSc options string such as
+  !> '-ksp_type gmres -pc_type gamg', says otherwise). MDBC_STATUS_NOT_BUILT for 'petsc' in a
+  !> library built without the petsc feature. Call after the geometry is set.
+  subroutine solver_set_linear_solver(self, name, options, stat, errmsg)
+    class(mdbc_solver), intent(inout) :: self
+    character(len=*), intent(in) :: name
+    character(len=*), intent(in), optional :: options
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    if (present(options)) then
+      call report(c_solver_set_linear_solver(self%ptr, trim(name)//c_null_char, &
+        trim(options)//c_null_char), 'set_linear_solver', stat, errmsg)
+    else
+      call report(c_solver_set_linear_solver(self%ptr, trim(name)//c_null_char, c_null_char), &
+        'set_linear_solver', stat, errmsg)
+    end if
+  end subroutine solver_set_linear_solver
 
   !> Frees the solver; a later create builds a new one.
   subroutine solver_destroy(self)
