@@ -19,14 +19,27 @@ fn profile_dir() -> PathBuf {
         .to_path_buf()
 }
 
-/// Builds the static and shared libraries into the profile directory of this test.
-fn build_libraries() -> PathBuf {
+/// Where [`build_libraries`] puts the libraries: a target directory of their own
+/// (`target/c-examples/<profile>`). The libraries are built without the optional features; in
+/// the test's own target directory that build would replace the library the test run (for
+/// example with `--all-features`) and its doctests link against, since a crate with a `cdylib`
+/// output has no hash in its file names.
+fn library_dir() -> PathBuf {
     let dir = profile_dir();
+    dir.parent()
+        .unwrap()
+        .join("c-examples")
+        .join(dir.file_name().unwrap())
+}
+
+/// Builds the static and shared libraries into [`library_dir`].
+fn build_libraries() -> PathBuf {
+    let dir = library_dir();
     let target = dir.parent().unwrap();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
     cmd.args(["build", "--lib", "--target-dir"]).arg(target);
-    match dir.file_name().and_then(|n| n.to_str()) {
+    match profile_dir().file_name().and_then(|n| n.to_str()) {
         Some("release") => cmd.arg("--release"),
         _ => cmd.args(["--profile", "test"]),
     };
@@ -52,8 +65,11 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 fn run(cmd: &mut Command) -> String {
+    // cargo's LD_LIBRARY_PATH names the test's own profile directory, which would win over the
+    // programs' rpath.
     let out = cmd
         .env("RAYON_NUM_THREADS", "2")
+        .env("LD_LIBRARY_PATH", library_dir())
         .output()
         .unwrap_or_else(|e| panic!("run {cmd:?}: {e}"));
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
