@@ -468,12 +468,23 @@ impl Solver {
         })
     }
 
-    /// Steps until the time reaches `t_end` (s), the last step shortened to land on it.
+    /// Steps until the time reaches `t_end` (s), landing on it exactly: when less than two
+    /// steps remain, the rest is split into two equal steps, so no step is shorter than half the
+    /// chosen one (a sliver of a step would scale the PPE source, which goes with 1 / dt and
+    /// 1 / dt^2, far beyond its usual size).
     pub fn advance_to(&mut self, t_end: Real) -> Result<Vec<StepReport>, StepError> {
         let mut reports = Vec::new();
         while self.time < t_end - 1e-12 {
-            let dt = timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default)
-                .min(t_end - self.time);
+            let chosen =
+                timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default);
+            let remaining = t_end - self.time;
+            let dt = if remaining <= chosen {
+                remaining
+            } else if remaining < 2.0 * chosen {
+                0.5 * remaining
+            } else {
+                chosen
+            };
             reports.push(self.step_with(dt)?);
         }
         Ok(reports)
