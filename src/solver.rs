@@ -145,7 +145,7 @@ pub struct Solver {
 
 /// Most extra PPE solves per step that turn particles of negative pressure into Dirichlet
 /// p = 0 particles (see `Parameters::clamp_negative_pressure`). Each pass is warm-started from the
-/// last; in the dam break of Lobovsky et al. most steps need none or one.
+/// last, and its iterations are added to the step's PPE iterations.
 const CAVITATION_PASSES: usize = 3;
 
 /// Neighbour data and operator values at the start of a step.
