@@ -2,7 +2,7 @@
 
 use super::csr::{with_csr, CsrRef};
 use super::precond::{Ilu0, Jacobi, Preconditioner};
-use super::vecops::{axpy, copy, dot, first_non_finite, for_chunks, norm2};
+use super::vecops::{axpy, copy, dot, for_chunks, norm2};
 use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
 
 /// Default relative residual tolerance of [`BiCgStab`].
@@ -104,41 +104,13 @@ impl BiCgStab {
     }
 
     fn check_inputs(&self, a: &CsrMatrix, b: &[f64], x: &[f64]) -> Result<(), SolveError> {
-        let n = a.rows();
-        if a.cols() != n {
-            return Err(SolveError::Dimension(format!(
-                "matrix is {}x{}, not square",
-                a.rows(),
-                a.cols()
-            )));
-        }
-        if b.len() != n || x.len() != n {
-            return Err(SolveError::Dimension(format!(
-                "matrix is {n}x{n}, b has {} entries, x has {}",
-                b.len(),
-                x.len()
-            )));
-        }
         if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
             return Err(SolveError::InvalidInput(format!(
                 "tolerance must be finite and non-negative, got {}",
                 self.tolerance
             )));
         }
-        if let Some((i, v)) = first_non_finite(b) {
-            return Err(SolveError::InvalidInput(format!("b[{i}] is {v}")));
-        }
-        if let Some((i, v)) = first_non_finite(x) {
-            return Err(SolveError::InvalidInput(format!(
-                "initial guess x[{i}] is {v}"
-            )));
-        }
-        if let Some((p, v)) = first_non_finite(a.data()) {
-            return Err(SolveError::InvalidInput(format!(
-                "matrix has a non-finite entry ({v}) at storage position {p}"
-            )));
-        }
-        Ok(())
+        super::check_system(a, b, x)
     }
 
     fn solve_csr(

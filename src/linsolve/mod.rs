@@ -66,6 +66,42 @@ pub enum SolveError {
     Backend(String),
 }
 
+/// Checks a system before a solve: `a` square, `b` and `x` of its size, every value of `b`, the
+/// initial guess `x` and the matrix finite. Every backend calls it first, so they reject bad
+/// input with the same errors.
+pub fn check_system(a: &CsrMatrix, b: &[Real], x: &[Real]) -> Result<(), SolveError> {
+    use vecops::first_non_finite;
+    let n = a.rows();
+    if a.cols() != n {
+        return Err(SolveError::Dimension(format!(
+            "matrix is {}x{}, not square",
+            a.rows(),
+            a.cols()
+        )));
+    }
+    if b.len() != n || x.len() != n {
+        return Err(SolveError::Dimension(format!(
+            "matrix is {n}x{n}, b has {} entries, x has {}",
+            b.len(),
+            x.len()
+        )));
+    }
+    if let Some((i, v)) = first_non_finite(b) {
+        return Err(SolveError::InvalidInput(format!("b[{i}] is {v}")));
+    }
+    if let Some((i, v)) = first_non_finite(x) {
+        return Err(SolveError::InvalidInput(format!(
+            "initial guess x[{i}] is {v}"
+        )));
+    }
+    if let Some((p, v)) = first_non_finite(a.data()) {
+        return Err(SolveError::InvalidInput(format!(
+            "matrix has a non-finite entry ({v}) at storage position {p}"
+        )));
+    }
+    Ok(())
+}
+
 /// A solver for `A x = b`.
 pub trait LinearSolver: Send {
     /// Solves `A x = b`. On entry `x` holds the initial guess (warm start); on success it holds the

@@ -45,7 +45,7 @@ use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 use super::csr::{with_csr, CsrRef};
-use super::vecops::{first_non_finite, norm2};
+use super::vecops::norm2;
 use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
 
 /// Most PETSc solves per [`LinearSolver::solve`]: the first, and up to four more with a tighter
@@ -536,38 +536,6 @@ impl PetscKsp {
         }
     }
 
-    fn check_inputs(a: &CsrMatrix, b: &[f64], x: &[f64]) -> Result<(), SolveError> {
-        let n = a.rows();
-        if a.cols() != n {
-            return Err(SolveError::Dimension(format!(
-                "matrix is {}x{}, not square",
-                a.rows(),
-                a.cols()
-            )));
-        }
-        if b.len() != n || x.len() != n {
-            return Err(SolveError::Dimension(format!(
-                "matrix is {n}x{n}, b has {} entries, x has {}",
-                b.len(),
-                x.len()
-            )));
-        }
-        if let Some((i, v)) = first_non_finite(b) {
-            return Err(SolveError::InvalidInput(format!("b[{i}] is {v}")));
-        }
-        if let Some((i, v)) = first_non_finite(x) {
-            return Err(SolveError::InvalidInput(format!(
-                "initial guess x[{i}] is {v}"
-            )));
-        }
-        if let Some((p, v)) = first_non_finite(a.data()) {
-            return Err(SolveError::InvalidInput(format!(
-                "matrix has a non-finite entry ({v}) at storage position {p}"
-            )));
-        }
-        Ok(())
-    }
-
     fn solve_csr(
         &mut self,
         a: &CsrRef<'_>,
@@ -688,7 +656,7 @@ impl LinearSolver for PetscKsp {
     /// (a zero pivot, a missing diagonal entry), and
     /// [`SolveError::Backend`] with PETSc's message for any PETSc error code.
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
-        Self::check_inputs(a, b, x)?;
+        super::check_system(a, b, x)?;
         with_csr(a, |m| self.solve_csr(m, b, x))
     }
 
