@@ -6,6 +6,7 @@
 #   dambreak   the dam break of Lobovsky et al. (2014)
 #   coupling   a host loop driving a paddle and reading back the force on it
 #   api_test   every function of the C interface, with bad input for each
+#   soak       10^4 handles created and freed, then a 1000-step run (for memory checkers)
 
 CC ?= cc
 CFLAGS ?= -std=c11 -O2 -g -Wall -Wextra -Wpedantic -Werror
@@ -24,7 +25,7 @@ endif
 # What the Rust standard library needs from the system when linked statically.
 STATIC_DEPS = -lpthread -ldl -lm -lgcc_s -lc
 
-PROGRAMS = dambreak coupling api_test
+PROGRAMS = dambreak coupling api_test soak
 BINARIES = $(foreach p,$(PROGRAMS),$(OUT)/$(p)-shared $(OUT)/$(p)-static)
 
 all: $(BINARIES)

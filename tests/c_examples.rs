@@ -1,4 +1,4 @@
-//! Builds the C programs (the dam break, the coupling loop and the API test) with
+//! Builds the C programs (the dam break, the coupling loop, the API test and the soak) with
 //! `-Wall -Wextra -Wpedantic -Werror` against the shared and the static library (and once under
 //! AddressSanitizer and UBSan), runs them, and builds and runs the Fortran example when
 //! `gfortran` is on the PATH; the C, Fortran and Rust dam breaks must print the same probe values.
@@ -189,7 +189,16 @@ fn c_and_fortran_examples_build_run_and_agree() {
         outputs.push((prog, shared));
     }
 
-    // AddressSanitizer and UBSan (LeakSanitizer runs at exit).
+    // Handle churn and a long run (fewer handles and steps than the program's defaults, which
+    // the reliability script runs): the resident set stays flat over 1,800 handles.
+    for build in ["shared", "static"] {
+        let out = run(Command::new(c_out.join(format!("soak-{build}"))).args(["2000", "300"]));
+        assert!(out.contains("checks passed"), "soak-{build}: {out}");
+    }
+
+    // AddressSanitizer and UBSan (LeakSanitizer runs at exit); the soak program without its
+    // resident-set check, which the sanitiser's quarantine of freed memory would defeat.
+    outputs.push(("soak", String::new()));
     for (prog, expected) in &outputs {
         let asan = c_out.join(format!("{prog}-asan"));
         let built = Command::new("cc")
@@ -204,7 +213,10 @@ fn c_and_fortran_examples_build_run_and_agree() {
             .args(["-lpthread", "-ldl", "-lm"])
             .status()
             .is_ok_and(|s| s.success());
-        if built {
+        if built && *prog == "soak" {
+            let out = run(Command::new(&asan).args(["200", "300", "--no-rss"]));
+            assert!(out.contains("checks passed"), "soak under ASan: {out}");
+        } else if built {
             let out = run(Command::new(&asan).current_dir(&c_out));
             assert_eq!(
                 &out, expected,
