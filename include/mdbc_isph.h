@@ -383,6 +383,12 @@ typedef struct MdbcParams {
    * Particle collisions closer than dx/2 (0/1). Default 1.
    */
   int32_t particle_collisions;
+  /**
+   * Tikhonov floor of the kernel-gradient correction: smallest eigenvalue (dimensionless) the
+   * moment matrix is raised to before it is inverted (in [0, 1); 0 inverts it exactly, as
+   * the paper's Eq. 3). Default 0.45.
+   */
+  double correction_eigenvalue_floor;
 } MdbcParams;
 
 /**

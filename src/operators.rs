@@ -36,12 +36,14 @@ pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
 /// The moment matrix is the identity for a full support. Where its smallest eigenvalue falls
 /// below `min_eigenvalue` (near the free surface, in spray, for isolated particles) the inverse
 /// amplifies noise, so the correction falls back to the identity (the plain kernel gradient);
-/// between that and [`CORRECTION_EIGENVALUE_FLOOR`] the moment matrix is regularised.
-/// Returns the matrices and the number of fallbacks.
+/// between that and `eigenvalue_floor` (`Parameters::correction_eigenvalue_floor`, default
+/// [`CORRECTION_EIGENVALUE_FLOOR`]) the moment matrix is regularised; a floor of 0 inverts it
+/// exactly, as Eq. 3 is printed. Returns the matrices and the number of fallbacks.
 pub fn correction_matrices(
     pairs: &Pairs,
     volume: Real,
     min_eigenvalue: Real,
+    eigenvalue_floor: Real,
 ) -> (Vec<Matrix>, usize) {
     let out: Vec<(Matrix, bool)> = (0..pairs.len())
         .into_par_iter()
@@ -50,17 +52,17 @@ pub fn correction_matrices(
             for k in pairs.range(i) {
                 a -= pairs.rij[k] * pairs.gw[k].transpose() * volume;
             }
-            correction_from_moment(&a, min_eigenvalue)
+            correction_from_moment(&a, min_eigenvalue, eigenvalue_floor)
         })
         .collect();
     let fallbacks = out.iter().filter(|(_, f)| *f).count();
     (out.into_iter().map(|(m, _)| m).collect(), fallbacks)
 }
 
-/// Smallest eigenvalue the symmetric part of a moment matrix keeps before it is inverted: a
-/// smaller one is raised to this value by adding a multiple of the identity (Tikhonov
-/// regularisation), so a correction matrix never amplifies a gradient by more than
-/// `1 / CORRECTION_EIGENVALUE_FLOOR`.
+/// Default of `Parameters::correction_eigenvalue_floor` (dimensionless): the smallest eigenvalue
+/// the symmetric part of a moment matrix keeps before it is inverted. A smaller one is raised to
+/// this value by adding a multiple of the identity (Tikhonov regularisation), so a correction
+/// matrix never amplifies a gradient by more than `1 / CORRECTION_EIGENVALUE_FLOOR`.
 ///
 /// Full and wall-bounded supports (eigenvalues near 1) and the top row of water at rest, whose
 /// half support gives 0.487 at h = 1.3 dx on a square lattice, are corrected exactly. Sparse
@@ -68,13 +70,13 @@ pub fn correction_matrices(
 /// pressure force on a free-surface particle up to five times while the reaction on its
 /// neighbours stays unamplified, are limited to a factor of 2.2. The unregularised inverse
 /// threw single particles out of the dam break of Lobovsky et al. at the impact on the far wall
-/// (about 0.5 s at dx = 10 mm).
+/// (about 0.5 s at dx = 10 mm). A floor of 0 is the paper's Eq. 3, the exact inverse, unbounded.
 pub const CORRECTION_EIGENVALUE_FLOOR: Real = 0.45;
 
 /// Inverse of a 2x2 moment matrix, regularised so that its symmetric part's smallest eigenvalue
-/// is at least [`CORRECTION_EIGENVALUE_FLOOR`]; or the identity (and `true`) when that
-/// eigenvalue is below `min_eigenvalue` (too few neighbours for any correction).
-fn correction_from_moment(a: &Matrix, min_eigenvalue: Real) -> (Matrix, bool) {
+/// is at least `floor`; or the identity (and `true`) when that eigenvalue is below
+/// `min_eigenvalue` or not positive (too few neighbours for any correction).
+fn correction_from_moment(a: &Matrix, min_eigenvalue: Real, floor: Real) -> (Matrix, bool) {
     let s = Matrix::new(
         a[(0, 0)],
         0.5 * (a[(0, 1)] + a[(1, 0)]),
@@ -88,8 +90,8 @@ fn correction_from_moment(a: &Matrix, min_eigenvalue: Real) -> (Matrix, bool) {
     if !(lmin.is_finite() && lmin >= min_eigenvalue && lmin > 0.0) {
         return (Matrix::identity(), true);
     }
-    let a = if lmin < CORRECTION_EIGENVALUE_FLOOR {
-        a + Matrix::identity() * (CORRECTION_EIGENVALUE_FLOOR - lmin)
+    let a = if lmin < floor {
+        a + Matrix::identity() * (floor - lmin)
     } else {
         *a
     };

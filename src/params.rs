@@ -108,6 +108,23 @@ pub struct Parameters {
     /// Fall back to the plain kernel gradient where the smallest eigenvalue of the correction
     /// moment matrix (1 for a full support) is below this. Default 0.2.
     pub correction_min_eigenvalue: Real,
+    /// Tikhonov floor of the kernel-gradient correction (dimensionless, in [0, 1)): the moment
+    /// matrix whose symmetric part's smallest eigenvalue (1 for a full support; the matrix is
+    /// normalised by the particle volume) is below this is raised by a multiple of the identity
+    /// to reach it before it is inverted, so the correction amplifies a gradient at most
+    /// `1 / floor` times. Default 0.45 ([`crate::operators::CORRECTION_EIGENVALUE_FLOOR`]): the
+    /// top row of still water (0.487 at h = 1.3 dx) is still corrected exactly, while sparse
+    /// spray and surge-front supports are amplified at most 2.2 times instead of up to five
+    /// (the exact inverse threw single particles out of the dam break at the far-wall impact).
+    /// 0 is the paper's Eq. 3 as printed: the exact, unbounded inverse wherever that eigenvalue
+    /// is positive and at least `correction_min_eigenvalue`. Checkpoints written before this
+    /// field existed load with the default, the value they ran with.
+    #[serde(default = "default_correction_eigenvalue_floor")]
+    pub correction_eigenvalue_floor: Real,
+}
+
+fn default_correction_eigenvalue_floor() -> Real {
+    crate::operators::CORRECTION_EIGENVALUE_FLOOR
 }
 
 impl Default for Parameters {
@@ -142,6 +159,7 @@ impl Default for Parameters {
             ppe_preconditioner: PpePreconditioner::Ilu0,
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
+            correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
         }
     }
 }
@@ -271,6 +289,39 @@ impl Parameters {
                 "must lie in [0, 1)",
             ));
         }
+        if !(self.correction_eigenvalue_floor.is_finite()
+            && (0.0..1.0).contains(&self.correction_eigenvalue_floor))
+        {
+            return Err(bad(
+                "correction_eigenvalue_floor",
+                self.correction_eigenvalue_floor,
+                "must lie in [0, 1) (dimensionless smallest eigenvalue of the moment matrix)",
+            ));
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn correction_eigenvalue_floor_lies_in_0_1() {
+        for ok in [0.0, 0.45, 0.99] {
+            let p = Parameters {
+                correction_eigenvalue_floor: ok,
+                ..Parameters::default()
+            };
+            assert!(p.validate().is_ok(), "{ok}");
+        }
+        for bad in [-0.1, 1.0, Real::NAN, Real::INFINITY] {
+            let p = Parameters {
+                correction_eigenvalue_floor: bad,
+                ..Parameters::default()
+            };
+            let e = p.validate().unwrap_err();
+            assert_eq!(e.name, "correction_eigenvalue_floor", "{bad}");
+        }
     }
 }

@@ -514,8 +514,12 @@ impl Solver {
         );
         let kernel_sum = operators::kernel_sums(&pairs, volume, self.kernel.w(0.0));
         let div_r = operators::position_divergence(&pairs, volume);
-        let (correction, _) =
-            operators::correction_matrices(&pairs, volume, self.params.correction_min_eigenvalue);
+        let (correction, _) = operators::correction_matrices(
+            &pairs,
+            volume,
+            self.params.correction_min_eigenvalue,
+            self.params.correction_eigenvalue_floor,
+        );
         let free_surface = free_surface::detect(
             &pairs,
             &div_r,

@@ -30,7 +30,8 @@ fn tank() -> (Vec<Vector>, usize, Pairs, WendlandC2) {
 fn corrected_gradient_reproduces_a_linear_field() {
     let (pos, nf, pairs, _) = tank();
     let v = DX * DX;
-    let (l, fallbacks) = operators::correction_matrices(&pairs, v, 0.2);
+    let (l, fallbacks) =
+        operators::correction_matrices(&pairs, v, 0.2, operators::CORRECTION_EIGENVALUE_FLOOR);
     let f: Vec<f64> = pos.iter().map(|r| 3.0 + 2.0 * r.x - 5.0 * r.y).collect();
     let mut checked = 0;
     let mut near_wall = 0;

@@ -84,6 +84,7 @@ module mdbc_isph
     integer(c_int32_t) :: clamp_negative_pressure
     real(c_double) :: shift_velocity_coefficient
     integer(c_int32_t) :: particle_collisions
+    real(c_double) :: correction_eigenvalue_floor
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -137,6 +137,7 @@ pub struct CaseParameters {
     pub ppe_preconditioner: CasePreconditioner,
     pub reorder_interval: usize,
     pub correction_min_eigenvalue: Real,
+    pub correction_eigenvalue_floor: Real,
 }
 
 impl Default for CaseParameters {
@@ -183,6 +184,7 @@ impl CaseParameters {
             ppe_preconditioner,
             reorder_interval,
             correction_min_eigenvalue,
+            correction_eigenvalue_floor,
         } = p.clone();
         Self {
             dx,
@@ -217,6 +219,7 @@ impl CaseParameters {
             },
             reorder_interval,
             correction_min_eigenvalue,
+            correction_eigenvalue_floor,
         }
     }
 
@@ -281,6 +284,7 @@ impl CaseParameters {
             },
             reorder_interval: self.reorder_interval,
             correction_min_eigenvalue: self.correction_min_eigenvalue,
+            correction_eigenvalue_floor: self.correction_eigenvalue_floor,
         };
         p.validate().map_err(|e| {
             // `time_stepping.cfl` and friends are flat keys in the case file.
