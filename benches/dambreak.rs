@@ -2,7 +2,8 @@
 //!
 //! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]` prints one table
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
-//! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores).
+//! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
+//! table of the time per stage of the step (`Solver::stage_times`).
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::{Parameters, Solver};
@@ -71,6 +72,29 @@ fn main() {
         it_mean,
         it_max,
         per_sim_second
+    );
+    // Where the time goes: each stage's mean per step and share of the step, and per
+    // particle-step (fluid and dummies).
+    let stages = solver.stage_times();
+    let steps = stages.steps.max(1) as f64;
+    let total = stages.total().as_secs_f64();
+    let particles = (nf + nd) as f64;
+    println!();
+    println!("| stage | ms/step | share | ns per particle-step |");
+    println!("|---|---|---|---|");
+    for (name, d) in stages.stages() {
+        let s = d.as_secs_f64();
+        println!(
+            "| {name} | {:.2} | {:.1} % | {:.0} |",
+            1e3 * s / steps,
+            100.0 * s / total.max(1e-300),
+            1e9 * s / steps / particles
+        );
+    }
+    println!(
+        "| total | {:.2} | 100 % | {:.0} |",
+        1e3 * total / steps,
+        1e9 * total / steps / particles
     );
     if let Some(e) = failure {
         println!("stopped early: {e}");

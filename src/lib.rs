@@ -27,6 +27,7 @@ pub mod probes;
 pub mod shifting;
 pub mod solver;
 pub mod timestep;
+pub mod timing;
 pub mod validation;
 
 pub use geometry::{FluidRegion, Geometry, Wall, WallCondition, WallMotion};

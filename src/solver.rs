@@ -18,6 +18,7 @@ use crate::ppe::{self, NO_ROW};
 use crate::predictor::{self, EddyViscosity, Laminar};
 use crate::shifting;
 use crate::timestep;
+use crate::timing::{Lap, StageTimes};
 use rayon::prelude::*;
 
 /// Why a solver could not be built.
@@ -141,6 +142,7 @@ pub struct Solver {
     dt_max_default: Real,
     domain: (Vector, Vector),
     up: Vector,
+    stage_times: StageTimes,
 }
 
 /// Most extra PPE solves per step that turn particles of negative pressure into Dirichlet
@@ -256,9 +258,10 @@ impl Solver {
             dt_max_default,
             domain: (lo - margin, hi + margin),
             up,
+            stage_times: StageTimes::default(),
         };
         let mut boundary = solver.boundary.clone();
-        let snap = solver.snapshot(&solver.particles, &mut boundary);
+        let snap = solver.snapshot(&solver.particles, &mut boundary, &mut StageTimes::default());
         solver.boundary = boundary;
         solver.particles.kernel_sum_ref = snap.kernel_sum.clone();
         solver.particles.surface_distance_ref = snap.surface_distance.clone();
@@ -319,6 +322,17 @@ impl Solver {
         }
         w.velocity = velocity;
         Ok(())
+    }
+
+    /// Wall-clock time spent in each stage of the step, summed over the successful steps since
+    /// the solver was built or [`Solver::reset_stage_times`] was called.
+    pub fn stage_times(&self) -> StageTimes {
+        self.stage_times
+    }
+
+    /// Sets the stage times of [`Solver::stage_times`] back to zero.
+    pub fn reset_stage_times(&mut self) {
+        self.stage_times = StageTimes::default();
     }
 
     /// The complete state the next steps read (see [`crate::checkpoint`]).
@@ -453,9 +467,16 @@ impl Solver {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::InvalidTimeStep(dt));
         }
+        let mut lap = Lap::start();
         let mut particles = self.particles.clone();
         let mut boundary = self.boundary.clone();
-        let (report, v_max, a_max) = self.advance(&mut particles, &mut boundary, dt)?;
+        let mut times = StageTimes {
+            steps: 1,
+            other: lap.split(),
+            ..StageTimes::default()
+        };
+        let (report, v_max, a_max) = self.advance(&mut particles, &mut boundary, dt, &mut times)?;
+        self.stage_times.add(&times);
         self.particles = particles;
         self.boundary = boundary;
         self.time += dt;
@@ -491,10 +512,17 @@ impl Solver {
     }
 
     /// Neighbour search, wall activity, kernel sums, correction and free surface of a state.
-    fn snapshot(&self, particles: &Particles, boundary: &mut Boundary) -> Snapshot {
+    fn snapshot(
+        &self,
+        particles: &Particles,
+        boundary: &mut Boundary,
+        times: &mut StageTimes,
+    ) -> Snapshot {
+        let mut lap = Lap::start();
         let nf = particles.n_fluid;
         let volume = self.params.dx * self.params.dx;
         let grid = CellGrid::build(&particles.position, self.kernel.support());
+        times.neighbours += lap.split();
         boundary.update_activity(
             &particles.position,
             nf,
@@ -504,6 +532,7 @@ impl Solver {
             self.up,
             self.params.c_van,
         );
+        times.walls += lap.split();
         let active = &boundary.active;
         let pairs = Pairs::build(
             &particles.position[..nf],
@@ -512,6 +541,7 @@ impl Solver {
             &self.kernel,
             |i, j| j != i && (j < nf || active[j - nf]),
         );
+        times.neighbours += lap.split();
         let kernel_sum = operators::kernel_sums(&pairs, volume, self.kernel.w(0.0));
         let div_r = operators::position_divergence(&pairs, volume);
         let (correction, _) = operators::correction_matrices(
@@ -555,6 +585,7 @@ impl Solver {
                     .fold(Real::INFINITY, Real::min)
             })
             .collect();
+        times.operators += lap.split();
         Snapshot {
             grid,
             pairs,
@@ -572,7 +603,9 @@ impl Solver {
         particles: &mut Particles,
         boundary: &mut Boundary,
         dt: Real,
+        times: &mut StageTimes,
     ) -> Result<(StepReport, Real, Real), StepError> {
+        let mut lap = Lap::start();
         let prm = self.params.clone();
         let time = self.time;
         let nf = particles.n_fluid;
@@ -586,9 +619,11 @@ impl Solver {
             let perm: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
             particles.permute_fluid(&perm);
         }
+        times.neighbours += lap.split();
 
         // 1-3. Neighbours, wall activity (C_van), kernel correction, free surface.
-        let snap = self.snapshot(particles, boundary);
+        let snap = self.snapshot(particles, boundary, times);
+        lap.split();
         let pairs = &snap.pairs;
         particles.free_surface = snap.free_surface.clone();
         let active = boundary.active.clone();
@@ -607,12 +642,14 @@ impl Solver {
             &self.kernel,
             |_, j| j < nf,
         );
+        times.neighbours += lap.split();
 
         // 4. Wall velocities (Eq. 10-12) from v^n.
         let v_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &particles.velocity);
         let v_dummy = boundary.dummy_velocities(&v_mirror);
         let mut v_n = particles.velocity.clone();
         v_n[nf..].copy_from_slice(&v_dummy);
+        times.walls += lap.split();
 
         // 5. Predictor (Eq. 5).
         let v_star_fluid = predictor::predict(
@@ -647,6 +684,7 @@ impl Solver {
                 operators::divergence(pairs, i, &Matrix::identity(), volume, &v_star, &v_star[i])
             })
             .collect();
+        times.predictor += lap.split();
 
         // 7. Edge-point velocities with C_cut (Eq. 14-15).
         let v_edge = boundary.edge_velocities(
@@ -658,6 +696,7 @@ impl Solver {
             prm.c_cut_beta,
             prm.c_cut,
         );
+        times.walls += lap.split();
         // 8. Volume error: kernel sum against its reference, the reference rescaled by how much
         // of the kernel the free surface cuts off now compared with when it was taken.
         let volume_error: Vec<Real> = (0..nf)
@@ -675,6 +714,7 @@ impl Solver {
                     .clamp(-prm.volume_error_limit, prm.volume_error_limit)
             })
             .collect();
+        times.predictor += lap.split();
 
         // 9. PPE (Eq. 16-23): assemble, solve warm-started from p^n.
         let (weights, _) = boundary.mirror_weights(
@@ -683,6 +723,7 @@ impl Solver {
             h,
             prm.first_order_mirror,
         );
+        times.walls += lap.split();
         // With `clamp_negative_pressure`, p >= 0 is a complementarity condition (water does not
         // sustain tension): a fluid particle whose solved pressure is negative becomes a
         // Dirichlet p = 0 particle, like the free surface, and the system is solved again, up to
@@ -716,6 +757,7 @@ impl Solver {
                 dt,
             )
             .map_err(|reason| StepError::Assembly { time, reason })?;
+            times.assembly += lap.split();
             let mut x: Vec<Real> = system
                 .particle_of
                 .iter()
@@ -728,6 +770,7 @@ impl Solver {
                     .solve(&system.matrix, &system.rhs, &mut x)
                     .map_err(|source| StepError::Ppe { time, source })?
             };
+            times.solve += lap.split();
             iterations += info.iterations;
             let mut cavitated = 0usize;
             if prm.clamp_negative_pressure && pass < CAVITATION_PASSES {
@@ -761,6 +804,8 @@ impl Solver {
             system.row_of.len() == particles.len()
                 && system.row_of.iter().filter(|&&r| r != NO_ROW).count() == x.len()
         );
+
+        times.assembly += lap.split();
 
         // 10. Corrector (Eq. 7) and positions (Eq. 8).
         let v_new = corrector::correct(
@@ -865,6 +910,8 @@ impl Solver {
             }
         }
 
+        times.corrector += lap.split();
+
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface.
         if prm.shift_coefficient > 0.0 || prm.shift_velocity_coefficient > 0.0 {
             let near: Vec<bool> = snap
@@ -900,6 +947,8 @@ impl Solver {
             let (pos, vel) = (&mut particles.position[..nf], &mut particles.velocity[..nf]);
             shifting::apply(pos, vel, &grad_v, &dr);
         }
+
+        times.shifting += lap.split();
 
         // 12. Moving walls.
         boundary.move_walls(&mut particles.position[nf..], dt);
@@ -959,6 +1008,7 @@ impl Solver {
             n_wall_guarded: guarded,
             n_collisions: collided,
         };
+        times.other += lap.split();
         Ok((report, v_max, a_max))
     }
 }
