@@ -34,7 +34,20 @@ pub enum BuildError {
     /// There is no fluid particle.
     #[error("the geometry holds no fluid particle")]
     NoFluid,
+    /// The particles and walls lie too far apart for the neighbour grid of their domain, or too
+    /// far from the origin for the particle spacing.
+    #[error("{0}")]
+    Extent(String),
 }
+
+/// Largest neighbour grid, in cells one kernel support wide, that a solver's domain may span
+/// (the grid is built over the particles' bounding box at every step, and the particles may
+/// spread over the whole domain): as many as `geometry::MAX_LATTICE_POINTS`.
+const MAX_GRID_CELLS: Real = 2.0e8;
+
+/// Largest coordinate magnitude in particle spacings (2^40): beyond it round-off eats more than
+/// `dx / 4096` of a position, and loops that walk in fractions of `dx` no longer advance.
+const MAX_COORDINATE_IN_DX: Real = 1_099_511_627_776.0;
 
 /// Why a step failed. The solver state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -220,6 +233,28 @@ impl Solver {
         // the box's larger side (at least ten supports), so only a runaway particle leaves.
         let size = (hi - lo).max();
         let margin = Vector::repeat((0.5 * size).max(10.0 * kernel.support()));
+        // Finite coordinates such as (0, 0) and (1e9, 1e9) would make the first neighbour search
+        // overflow its cell count or allocate without bound: refused.
+        let far = lo.abs().max().max(hi.abs().max());
+        if !(far <= MAX_COORDINATE_IN_DX * params.dx) {
+            return Err(BuildError::Extent(format!(
+                "a coordinate of magnitude {far} m lies beyond 2^40 dx = {} m from the origin, \
+                 where round-off swallows the particle spacing",
+                MAX_COORDINATE_IN_DX * params.dx
+            )));
+        }
+        let support = kernel.support();
+        let span = hi - lo + 2.0 * margin;
+        let cells = (span.x / support + 3.0) * (span.y / support + 3.0);
+        if !(cells <= MAX_GRID_CELLS) {
+            return Err(BuildError::Extent(format!(
+                "the particles and walls span {:.6e} m x {:.6e} m: the neighbour grid of their \
+                 domain would have {cells:.3e} cells of {support} m, more than {MAX_GRID_CELLS:.0e}; \
+                 is dx too small or a coordinate far off?",
+                hi.x - lo.x,
+                hi.y - lo.y
+            )));
+        }
         // Bound of the adaptive step at rest: the Courant limit at the speed a fall from the
         // column's height would reach.
         let (ymin, ymax) =

@@ -108,7 +108,7 @@ impl Built {
 fn build_failure(e: BuildError) -> Failure {
     let status = match &e {
         BuildError::Parameter(_) => MdbcStatus::InvalidParameter,
-        BuildError::Geometry(_) => MdbcStatus::GeometryError,
+        BuildError::Geometry(_) | BuildError::Extent(_) => MdbcStatus::GeometryError,
         BuildError::NoFluid => MdbcStatus::NoFluid,
     };
     Failure::new(status, e.to_string())
