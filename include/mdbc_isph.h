@@ -380,7 +380,7 @@ typedef struct MdbcParams {
    */
   double shift_velocity_coefficient;
   /**
-   * Particle collisions closer than dx/2 (0/1). Default 1.
+   * Particle collisions closer than `collision_distance` (0/1). Default 1.
    */
   int32_t particle_collisions;
   /**
@@ -389,6 +389,11 @@ typedef struct MdbcParams {
    * the paper's Eq. 3). Default 0.45.
    */
   double correction_eigenvalue_floor;
+  /**
+   * Distance below which two approaching fluid particles collide, as a fraction of dx, in
+   * (0, 1]. Default 0.65.
+   */
+  double collision_distance;
 } MdbcParams;
 
 /**

@@ -75,9 +75,9 @@ pub struct Parameters {
     /// rows into a nearly singular block whose pressures blow up; first-order weights over the
     /// fluid alone reproduce the hydrostatic pressure exactly and keep every dummy row bounded.
     pub mirror_includes_dummies: bool,
-    /// Particle collisions: two fluid particles closer than `dx / 2` that still approach each
-    /// other lose the approaching part of their relative velocity (counted in the step report).
-    /// Default true.
+    /// Particle collisions: two fluid particles closer than `collision_distance` that still
+    /// approach each other lose the approaching part of their relative velocity (counted in the
+    /// step report). Default true.
     pub particle_collisions: bool,
     /// Keep the pressure non-negative. Default true. Water at a free surface cannot hold
     /// tension; negative solutions appear where a surge front spreads and, left in, pull its
@@ -121,6 +121,22 @@ pub struct Parameters {
     /// field existed load with the default, the value they ran with.
     #[serde(default = "default_correction_eigenvalue_floor")]
     pub correction_eigenvalue_floor: Real,
+    /// Distance below which two approaching fluid particles collide, in units of `dx`, in
+    /// (0, 1]. Default 0.65. The difference-form pressure gradient pulls a particle of higher
+    /// pressure than its neighbours towards the nearest of them, so a pair that comes closer than
+    /// a spacing under an impact keeps closing and its pressure keeps growing: in the dam break of
+    /// Lobovsky et al. at dx = 10 mm the particles that gained energy in the steps where the total
+    /// energy rose had their nearest neighbour at 0.47-0.61 dx. With collisions from 0.5 dx the
+    /// total energy rose by 36 % by t = 1.3 s and a particle was thrown out of the tank; from 0.6,
+    /// 0.65 and 0.7 dx it fell monotonically over the 3 s; from 0.75 and 0.85 dx the run ended
+    /// early too. At rest neighbours sit a spacing apart and never collide. Checkpoints written
+    /// before this field existed load with 0.5, the value they ran with.
+    #[serde(default = "collision_distance_before_it_was_a_parameter")]
+    pub collision_distance: Real,
+}
+
+fn collision_distance_before_it_was_a_parameter() -> Real {
+    0.5
 }
 
 fn default_correction_eigenvalue_floor() -> Real {
@@ -160,6 +176,7 @@ impl Default for Parameters {
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
+            collision_distance: 0.65,
         }
     }
 }
@@ -287,6 +304,16 @@ impl Parameters {
                 "correction_min_eigenvalue",
                 self.correction_min_eigenvalue,
                 "must lie in [0, 1)",
+            ));
+        }
+        if !(self.collision_distance.is_finite()
+            && self.collision_distance > 0.0
+            && self.collision_distance <= 1.0)
+        {
+            return Err(bad(
+                "collision_distance",
+                self.collision_distance,
+                "must lie in (0, 1] (a fraction of dx)",
             ));
         }
         if !(self.correction_eigenvalue_floor.is_finite()

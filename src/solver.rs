@@ -903,13 +903,14 @@ impl Solver {
         }
 
         // 10c. Particle collisions (as in MPS, Lee et al. 2011): two fluid particles closer than
-        // half a spacing that still approach each other lose the approaching part of their
-        // relative velocity, shared equally (inelastic). The difference-form pressure gradient of
-        // Eq. 3 exerts no force between two particles of equal pressure, so nothing else stops a
+        // `collision_distance` spacings that still approach each other lose the approaching part
+        // of their relative velocity, shared equally (inelastic). The difference-form pressure
+        // gradient of Eq. 3 exerts no force between two particles of equal pressure and pulls a
+        // particle of higher pressure towards its nearest neighbours, so nothing else stops a
         // pair from collapsing.
         let mut collided = 0usize;
         if prm.particle_collisions {
-            let limit = 0.5 * prm.dx;
+            let limit = prm.collision_distance * prm.dx;
             let vel = &particles.velocity;
             let pos = &particles.position;
             let kicks: Vec<(Vector, bool)> = (0..nf)

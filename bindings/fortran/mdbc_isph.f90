@@ -85,6 +85,7 @@ module mdbc_isph
     real(c_double) :: shift_velocity_coefficient
     integer(c_int32_t) :: particle_collisions
     real(c_double) :: correction_eigenvalue_floor
+    real(c_double) :: collision_distance
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -138,6 +138,7 @@ pub struct CaseParameters {
     pub reorder_interval: usize,
     pub correction_min_eigenvalue: Real,
     pub correction_eigenvalue_floor: Real,
+    pub collision_distance: Real,
 }
 
 impl Default for CaseParameters {
@@ -185,6 +186,7 @@ impl CaseParameters {
             reorder_interval,
             correction_min_eigenvalue,
             correction_eigenvalue_floor,
+            collision_distance,
         } = p.clone();
         Self {
             dx,
@@ -220,6 +222,7 @@ impl CaseParameters {
             reorder_interval,
             correction_min_eigenvalue,
             correction_eigenvalue_floor,
+            collision_distance,
         }
     }
 
@@ -285,6 +288,7 @@ impl CaseParameters {
             reorder_interval: self.reorder_interval,
             correction_min_eigenvalue: self.correction_min_eigenvalue,
             correction_eigenvalue_floor: self.correction_eigenvalue_floor,
+            collision_distance: self.collision_distance,
         };
         p.validate().map_err(|e| {
             // `time_stepping.cfl` and friends are flat keys in the case file.

@@ -100,12 +100,15 @@ pub struct MdbcParams {
     pub clamp_negative_pressure: i32,
     /// Velocity-scaled shifting coefficient `A` (>= 0). Default 2.
     pub shift_velocity_coefficient: f64,
-    /// Particle collisions closer than dx/2 (0/1). Default 1.
+    /// Particle collisions closer than `collision_distance` (0/1). Default 1.
     pub particle_collisions: i32,
     /// Tikhonov floor of the kernel-gradient correction: smallest eigenvalue (dimensionless) the
     /// moment matrix is raised to before it is inverted (in [0, 1); 0 inverts it exactly, as
     /// the paper's Eq. 3). Default 0.45.
     pub correction_eigenvalue_floor: f64,
+    /// Distance below which two approaching fluid particles collide, as a fraction of dx, in
+    /// (0, 1]. Default 0.65.
+    pub collision_distance: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -166,6 +169,7 @@ impl From<&Parameters> for MdbcParams {
             shift_velocity_coefficient: p.shift_velocity_coefficient,
             particle_collisions: p.particle_collisions.into(),
             correction_eigenvalue_floor: p.correction_eigenvalue_floor,
+            collision_distance: p.collision_distance,
         }
     }
 }
@@ -236,6 +240,7 @@ impl MdbcParams {
             shift_velocity_coefficient: self.shift_velocity_coefficient,
             particle_collisions: flag(self.particle_collisions, "params.particle_collisions")?,
             correction_eigenvalue_floor: self.correction_eigenvalue_floor,
+            collision_distance: self.collision_distance,
             ..Parameters::default()
         };
         p.validate()
