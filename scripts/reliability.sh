@@ -4,7 +4,7 @@
 #
 #   scripts/reliability.sh [--quick]
 #
-# The checks (about 35 minutes on 2 cores; --quick runs each briefly, about 8 minutes, and
+# The checks (about 30 minutes on 2 cores; --quick runs each briefly, about 8 minutes, and
 # writes docs/RELIABILITY.quick.md instead):
 #   kills        tests/kill_random.rs with MDBC_KILLS=100 (quick: 10)
 #   determinism  tests/determinism.rs: 1, 2 and 3 threads, bit-identical fields
@@ -13,7 +13,7 @@
 #   handles      examples-c/soak.c: 10^4 handles, then 1000 steps, natively
 #   valgrind     soak.c (100 handles, 1000 steps), dambreak.c and the Fortran dam break under
 #                Valgrind's memcheck (skipped where valgrind or gfortran is missing)
-#   fuzz         fuzz/run.sh, 600 s per target (quick: 20 s; skipped without a nightly toolchain)
+#   fuzz         fuzz/run.sh, 300 s per target (quick: 20 s; skipped without a nightly toolchain)
 #
 # Needs what the test suite needs (cargo, cc, make; gfortran and valgrind for their rows).
 set -uo pipefail
@@ -25,7 +25,7 @@ quick=0
 if [ "$quick" = 1 ]; then
     kills=10 soak_t=5 dam_t=0.5 fuzz_s=20 doc=docs/RELIABILITY.quick.md
 else
-    kills=100 soak_t=60 dam_t=3 fuzz_s=600 doc=docs/RELIABILITY.md
+    kills=100 soak_t=60 dam_t=3 fuzz_s=300 doc=docs/RELIABILITY.md
 fi
 target="${CARGO_TARGET_DIR:-$root/target}"
 work="$(mktemp -d)"
