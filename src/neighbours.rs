@@ -81,11 +81,13 @@ impl CellGrid {
         if !(fx.is_finite() && fy.is_finite()) {
             return;
         }
+        // Far outside the grid the casts saturate at the ends of i64; the neighbouring cells
+        // are then taken with saturating arithmetic and the ranges come out empty.
         let cx = fx.floor() as i64;
         let cy = fy.floor() as i64;
-        for yy in (cy - 1).max(0)..=(cy + 1).min(self.ny as i64 - 1) {
-            let x0 = (cx - 1).max(0);
-            let x1 = (cx + 1).min(self.nx as i64 - 1);
+        for yy in cy.saturating_sub(1).max(0)..=cy.saturating_add(1).min(self.ny as i64 - 1) {
+            let x0 = cx.saturating_sub(1).max(0);
+            let x1 = cx.saturating_add(1).min(self.nx as i64 - 1);
             if x0 > x1 {
                 continue;
             }
@@ -189,5 +191,31 @@ impl Pairs {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A query point far outside the grid (a wall moved a long way by a huge prescribed speed,
+    /// found by the C-API fuzzer) finds nothing instead of overflowing the cell index.
+    #[test]
+    fn far_query_points_find_nothing() {
+        let points = [Vector::new(0.0, 0.0), Vector::new(0.1, 0.05)];
+        let grid = CellGrid::build(&points, 0.05);
+        for x in [
+            Vector::new(1e300, 1e300),
+            Vector::new(-1e300, 3.0),
+            Vector::new(0.0, 1e19),
+            Vector::new(-1e19, -1e19),
+        ] {
+            let mut found = 0;
+            grid.for_each_candidate(&x, |_| found += 1);
+            assert_eq!(found, 0, "{x:?}");
+        }
+        let mut found = 0;
+        grid.for_each_candidate(&Vector::new(0.05, 0.0), |_| found += 1);
+        assert_eq!(found, 2);
     }
 }
