@@ -96,4 +96,9 @@ program dambreak
   write (output_unit, '(a,i0,a,f6.4,a)') 'dambreak: ', steps, ' steps to t = ', &
     step_report%time, ' s, checks passed'
   call solver%destroy()
+  ! The main program's allocatables live until it ends; they are freed here so that a memory
+  ! checker sees every block returned.
+  deallocate (positions, velocities, pressure, kind, free_surface)
+  if (allocated(version)) deallocate (version)
+  if (allocated(errmsg)) deallocate (errmsg)
 end program dambreak

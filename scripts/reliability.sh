@@ -142,8 +142,9 @@ fi
   says so); it is started again. Every other kill resumes from the newest readable checkpoint.
   Frames and checkpoints are written to a temporary name and renamed, and the probe log is cut
   back to the checkpoint's row on resume, so nothing a killed run reported is lost or duplicated.
-- Valgrind: "possibly lost" is the same 576 bytes in 2 blocks whatever the number of handles or
-  steps: the thread descriptors of the global rayon pool, which lives until the process exits.
+- Valgrind: "possibly lost" is the same 2 blocks whatever the number of handles or steps (576
+  bytes in the C programs, 608 in the Fortran one): the thread descriptors of the global rayon
+  pool, which lives until the process exits.
   Definitely and indirectly lost bytes, and errors, must be zero.
 - The resident-set check of `examples-c/soak.c` is skipped under Valgrind and the sanitisers,
   which hold freed memory back on purpose.
