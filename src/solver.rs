@@ -79,9 +79,9 @@ pub enum StepError {
         /// Time at the start of the step.
         time: Real,
     },
-    /// A fluid particle left the domain (the bounding box of the walls and particles grown by half
-    /// its larger side, at least ten kernel supports).
-    #[error("fluid particle {id} left the domain at ({x:.4}, {y:.4}) m, t = {time:.6} s")]
+    /// A fluid particle, or a dummy of a wall moved out of it, left the domain (the bounding box
+    /// of the walls and particles grown by half its larger side, at least ten kernel supports).
+    #[error("particle {id} left the domain at ({x:.4}, {y:.4}) m, t = {time:.6} s")]
     LeftDomain {
         /// Particle id.
         id: u32,
@@ -1018,6 +1018,21 @@ impl Solver {
             if r.x < lo.x || r.y < lo.y || r.x > hi.x || r.y > hi.y {
                 return Err(StepError::LeftDomain {
                     id,
+                    x: r.x,
+                    y: r.y,
+                    time,
+                });
+            }
+        }
+        // A wall driven out of the domain by its prescribed motion would carry its dummies beyond
+        // the neighbour grid's reach (and its cell indices past any integer): refused in the same
+        // way. The comparison also catches non-finite positions.
+        let (lo, hi) = self.domain;
+        for i in nf..particles.len() {
+            let r = particles.position[i];
+            if !(r.x >= lo.x && r.y >= lo.y && r.x <= hi.x && r.y <= hi.y) {
+                return Err(StepError::LeftDomain {
+                    id: particles.id[i],
                     x: r.x,
                     y: r.y,
                     time,

@@ -126,3 +126,37 @@ fn the_rust_api_refuses_walls_far_apart() {
     geometry.walls.pop();
     assert!(Solver::new(params, &geometry).is_ok());
 }
+
+/// A wall given a prescribed speed that carries it out of the domain in one step (the C-API
+/// fuzzer drove one towards 1e300 m) ends the step with `LeftDomain`, and the solver is left as
+/// it was: the same time, step count and fields.
+#[test]
+fn a_wall_driven_out_of_the_domain_fails_the_step_and_changes_nothing() {
+    use mdbc_isph::geometry::presets;
+    use mdbc_isph::{Parameters, Solver, StepError, Vector, WallMotion};
+    let mut geometry = presets::still_tank(0.4, 0.1, 0.3);
+    let mut paddle = geometry.walls[0].clone();
+    paddle.id = 2;
+    paddle.points = vec![Vector::new(0.2, 0.25), Vector::new(0.2, 0.2)];
+    paddle.motion = WallMotion::Prescribed;
+    geometry.walls.push(paddle);
+    let params = Parameters {
+        dx: 0.02,
+        ..Parameters::default()
+    };
+    let mut solver = Solver::new(params, &geometry).unwrap();
+    solver.step().unwrap();
+    let (t, steps, before) = (solver.time(), solver.steps(), solver.fields());
+    solver
+        .set_wall_velocity(2, Vector::new(1e300, 1e300))
+        .unwrap();
+    match solver.step() {
+        Err(StepError::LeftDomain { x, y, .. }) => assert!(x > 1e6 || y > 1e6, "({x}, {y})"),
+        other => panic!("expected LeftDomain, got {other:?}"),
+    }
+    assert_eq!((solver.time(), solver.steps()), (t, steps));
+    assert!(solver.fields() == before);
+    // Brought back to rest, the wall steps again.
+    solver.set_wall_velocity(2, Vector::zeros()).unwrap();
+    solver.step().unwrap();
+}

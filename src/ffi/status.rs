@@ -24,7 +24,8 @@ pub enum MdbcStatus {
     PpeNotConverged = 5,
     /// A non-finite value appeared during a step; the solver is left as before the step.
     NonFinite = 6,
-    /// A fluid particle left the domain during a step; the solver is left as before the step.
+    /// A fluid particle (or a dummy of a moving wall) left the domain during a step; the solver is
+    /// left as before the step.
     LeftDomain = 7,
     /// A panic was caught inside the library. A solver handle on which this happened answers
     /// every later call except `mdbc_solver_last_error` and `mdbc_solver_free` with this code.
