@@ -54,7 +54,8 @@ enum MdbcStatus
    */
   MDBC_STATUS_NON_FINITE = 6,
   /**
-   * A fluid particle left the domain during a step; the solver is left as before the step.
+   * A fluid particle (or a dummy of a moving wall) left the domain during a step; the solver is
+   * left as before the step.
    */
   MDBC_STATUS_LEFT_DOMAIN = 7,
   /**

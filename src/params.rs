@@ -125,11 +125,11 @@ pub struct Parameters {
     /// (0, 1]. Default 0.65. The difference-form pressure gradient pulls a particle of higher
     /// pressure than its neighbours towards the nearest of them, so a pair that comes closer than
     /// a spacing under an impact keeps closing and its pressure keeps growing: in the dam break of
-    /// Lobovsky et al. at dx = 10 mm the particles that gained energy in the steps where the total
-    /// energy rose had their nearest neighbour at 0.47-0.61 dx. With collisions from 0.5 dx the
-    /// total energy rose by 36 % by t = 1.3 s and a particle was thrown out of the tank; from 0.6,
-    /// 0.65 and 0.7 dx it fell monotonically over the 3 s; from 0.75 and 0.85 dx the run ended
-    /// early too. At rest neighbours sit a spacing apart and never collide. Checkpoints written
+    /// Lobovsky et al. at dx = 10 mm most of the particles that gained energy in the steps where
+    /// the total energy rose had their nearest neighbour at 0.47-0.61 dx. With collisions from
+    /// 0.5 dx the total energy rose by 36 % by t = 1.3 s and a particle was thrown out of the
+    /// tank; from 0.6, 0.65 and 0.7 dx it fell over the 3 s (0.65: but for rises of under 1 %);
+    /// from 0.75 and 0.85 dx the run ended early too. At rest neighbours sit a spacing apart and never collide. Checkpoints written
     /// before this field existed load with 0.5, the value they ran with.
     #[serde(default = "collision_distance_before_it_was_a_parameter")]
     pub collision_distance: Real,
