@@ -442,7 +442,8 @@ typedef struct MdbcStepReport {
    */
   int64_t n_wall_guarded;
   /**
-   * Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+   * Fluid particles whose approach to a neighbour closer than `collision_distance` was
+   * removed this step.
    */
   int64_t n_collisions;
 } MdbcStepReport;

@@ -120,7 +120,8 @@ pub struct StepReport {
     pub max_speed: Real,
     /// Fluid particles whose velocity into a wall the wall guard removed this step.
     pub n_wall_guarded: usize,
-    /// Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+    /// Fluid particles whose approach to a neighbour closer than `collision_distance` was
+    /// removed this step.
     pub n_collisions: usize,
 }
 

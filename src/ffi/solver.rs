@@ -37,7 +37,8 @@ pub struct MdbcStepReport {
     pub max_speed: f64,
     /// Fluid particles whose velocity into a wall the wall guard removed this step.
     pub n_wall_guarded: i64,
-    /// Fluid particles whose approach to a neighbour closer than dx/2 was removed this step.
+    /// Fluid particles whose approach to a neighbour closer than `collision_distance` was
+    /// removed this step.
     pub n_collisions: i64,
 }
 
