@@ -38,7 +38,6 @@ struct Tally {
     unconverged: u64,
     through_wall: u64,
     over_the_top: u64,
-    floor_worst: f64,
     floor_min: f64,
     floor_max: f64,
     floor_samples: u64,
@@ -83,7 +82,11 @@ fn main() -> ExitCode {
     let n = solver.particles().n_fluid;
     let inside = |p: &Vector| p.x >= 0.0 && p.x <= tank.length && p.y >= 0.0;
     let mut previous = solver.fields().position[..n].to_vec();
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        floor_min: f64::INFINITY,
+        floor_max: f64::NEG_INFINITY,
+        ..Tally::default()
+    };
     let mut next_floor_sample = 0.5;
     let start = Instant::now();
     while solver.time() < t_end - 1e-12 {
@@ -112,22 +115,13 @@ fn main() -> ExitCode {
         previous = now;
         if still && r.time >= next_floor_sample {
             next_floor_sample += 0.5;
+            // A dry floor probe reads 0, far outside the bound.
             let p = solver
                 .pressure_at(Vector::new(0.5 * tank.length, 0.0))
-                .unwrap_or(f64::NAN);
+                .unwrap_or(0.0);
             let ratio = p / (rho * g * depth);
-            let error = (ratio - 1.0).abs();
-            tally.floor_min = if tally.floor_samples == 0 {
-                ratio
-            } else {
-                tally.floor_min.min(ratio)
-            };
+            tally.floor_min = tally.floor_min.min(ratio);
             tally.floor_max = tally.floor_max.max(ratio);
-            tally.floor_worst = if error.is_nan() {
-                f64::INFINITY
-            } else {
-                tally.floor_worst.max(error)
-            };
             tally.floor_samples += 1;
         }
     }
@@ -135,7 +129,8 @@ fn main() -> ExitCode {
     let mut ok = tally.failure.is_none() && tally.unconverged == 0 && tally.through_wall == 0;
     if still {
         ok &= tally.max_speed < speed_limit
-            && tally.floor_worst <= 0.02
+            && 1.0 - tally.floor_min <= 0.02
+            && tally.floor_max - 1.0 <= 0.02
             && tally.floor_samples > 0
             && tally.over_the_top == 0;
     }

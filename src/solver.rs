@@ -42,8 +42,8 @@ pub enum BuildError {
 
 /// Largest neighbour grid, in cells one kernel support wide, that a solver's domain may span
 /// (the grid is built over the particles' bounding box at every step, and the particles may
-/// spread over the whole domain): as many as `geometry::MAX_LATTICE_POINTS`.
-const MAX_GRID_CELLS: Real = 2.0e8;
+/// spread over the whole domain): as many as particle generation may visit lattice points.
+const MAX_GRID_CELLS: Real = crate::geometry::MAX_LATTICE_POINTS as Real;
 
 /// Largest coordinate magnitude in particle spacings (2^40): beyond it round-off eats more than
 /// `dx / 4096` of a position, and loops that walk in fractions of `dx` no longer advance.
