@@ -1,11 +1,13 @@
 //! Cost of the time step on the Lobovsky et al. (2014) dam break.
 //!
-//! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]` prints one table
+//! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]
+//! [--precond ilu0|amg|jacobi]` prints one table
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
 //! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
 //! table of the time per stage of the step (`Solver::stage_times`).
 
 use mdbc_isph::geometry::presets;
+use mdbc_isph::params::PpePreconditioner;
 use mdbc_isph::{Parameters, Solver};
 use std::time::Instant;
 
@@ -29,10 +31,19 @@ fn main() {
             .build_global()
             .expect("thread pool");
     }
+    let ppe_preconditioner = match arg(&args, "--precond").as_deref() {
+        None => Parameters::default().ppe_preconditioner,
+        Some("ilu0") => PpePreconditioner::Ilu0,
+        Some("amg") => PpePreconditioner::Amg,
+        Some("jacobi") => PpePreconditioner::Jacobi,
+        Some(other) => panic!("unknown --precond {other:?}: expected ilu0, amg or jacobi"),
+    };
     let params = Parameters {
         dx,
+        ppe_preconditioner,
         ..Parameters::default()
     };
+    let precond_name = format!("{ppe_preconditioner:?}").to_lowercase();
     let mut solver = Solver::new(params, &presets::lobovsky_tank()).expect("valid case");
     let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
     let mut times = Vec::new();
@@ -60,6 +71,8 @@ fn main() {
     let it_mean = iterations.iter().sum::<f64>() / iterations.len().max(1) as f64;
     let it_max = iterations.iter().copied().fold(0.0, f64::max);
     let per_sim_second = wall / solver.time().max(1e-12);
+    println!("PPE: BiCGStab + {precond_name}");
+    println!();
     println!("| dx (m) | fluid | dummies | threads | simulated (s) | steps | median ms/step | mean ms/step | PPE it. mean | PPE it. max | wall s per simulated s | paper s per simulated s |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     println!(

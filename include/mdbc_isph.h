@@ -229,6 +229,10 @@ enum MdbcPreconditioner
    * Incomplete LU on the matrix pattern.
    */
   MDBC_PRECONDITIONER_ILU0 = 1,
+  /**
+   * Smoothed-aggregation algebraic multigrid (one V-cycle per application).
+   */
+  MDBC_PRECONDITIONER_AMG = 2,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -351,7 +355,8 @@ typedef struct MdbcParams {
    */
   int32_t ppe_max_iterations;
   /**
-   * `MDBC_PRECONDITIONER_JACOBI` or `MDBC_PRECONDITIONER_ILU0`. Default ILU(0).
+   * `MDBC_PRECONDITIONER_JACOBI`, `MDBC_PRECONDITIONER_ILU0` or `MDBC_PRECONDITIONER_AMG`.
+   * Default ILU(0).
    */
   int32_t ppe_preconditioner;
   /**

@@ -26,6 +26,9 @@ pub enum PpePreconditioner {
     Jacobi,
     /// Incomplete LU on the matrix pattern.
     Ilu0,
+    /// Smoothed-aggregation algebraic multigrid (one V-cycle): iterations nearly independent of
+    /// the particle count, every stage parallel.
+    Amg,
 }
 
 /// Every tunable of the solver, with SI units.

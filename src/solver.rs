@@ -278,6 +278,7 @@ impl Solver {
         linear.preconditioner = match params.ppe_preconditioner {
             PpePreconditioner::Jacobi => Preconditioner::Jacobi,
             PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
+            PpePreconditioner::Amg => Preconditioner::Amg,
         };
         let mut solver = Solver {
             params,

@@ -1,4 +1,4 @@
-//! Tests of the native sparse linear solver (BiCGStab with None / Jacobi / ILU(0)).
+//! Tests of the native sparse linear solver (BiCGStab with None / Jacobi / ILU(0) / AMG).
 
 use mdbc_isph::linsolve::{
     spmv, try_spmv, BiCgStab, CsrMatrix, Ilu0, Jacobi, LinearSolver, Preconditioner, SolveError,
@@ -6,10 +6,11 @@ use mdbc_isph::linsolve::{
 use proptest::prelude::*;
 use sprs::TriMat;
 
-const ALL: [Preconditioner; 3] = [
+const ALL: [Preconditioner; 4] = [
     Preconditioner::None,
     Preconditioner::Jacobi,
     Preconditioner::Ilu0,
+    Preconditioner::Amg,
 ];
 
 fn csr(n: usize, m: usize, entries: &[(usize, usize, f64)]) -> CsrMatrix {
@@ -145,8 +146,9 @@ fn poisson_manufactured_solution_all_preconditioners() {
         );
         iters.push(info.iterations);
     }
-    let (none, jacobi, ilu) = (iters[0], iters[1], iters[2]);
+    let (none, jacobi, ilu, amg) = (iters[0], iters[1], iters[2], iters[3]);
     assert!(ilu < jacobi, "ILU0 {ilu} vs Jacobi {jacobi}");
+    assert!(amg < ilu, "AMG {amg} vs ILU0 {ilu}");
     // On a constant-diagonal matrix Jacobi is a scalar multiple of the identity, and BiCGStab is
     // invariant to scaling the operator: Jacobi and None agree in exact arithmetic, so only
     // "not worse" (up to rounding) can be asserted here. The strict ordering on a matrix where
@@ -200,7 +202,11 @@ fn badly_scaled_convection_diffusion() {
         .map(|i| 1.0 + ((i * 37) % 101) as f64 / 101.0)
         .collect();
     let b = mul(&a, &xs);
-    for pc in [Preconditioner::Jacobi, Preconditioner::Ilu0] {
+    for pc in [
+        Preconditioner::Jacobi,
+        Preconditioner::Ilu0,
+        Preconditioner::Amg,
+    ] {
         let mut solver = BiCgStab::new(pc);
         let mut x = vec![0.0; m * m];
         let info = solver.solve(&a, &b, &mut x).unwrap();

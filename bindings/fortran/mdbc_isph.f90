@@ -50,6 +50,7 @@ module mdbc_isph
   integer(c_int32_t), parameter, public :: MDBC_TIME_STEPPING_FIXED = 1
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_JACOBI = 0
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_ILU0 = 1
+  integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_AMG = 2
 
   !> Every tunable of the solver (MdbcParams; the header documents each field and its default).
   !> Get the defaults from mdbc_default_params(), then change fields.

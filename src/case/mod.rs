@@ -100,6 +100,8 @@ pub enum CasePreconditioner {
     Jacobi,
     /// Incomplete LU(0).
     Ilu0,
+    /// Smoothed-aggregation algebraic multigrid.
+    Amg,
 }
 
 /// Every field of [`Parameters`], flat, with its defaults (see `Parameters` for the meaning of
@@ -218,6 +220,7 @@ impl CaseParameters {
             ppe_preconditioner: match ppe_preconditioner {
                 PpePreconditioner::Jacobi => CasePreconditioner::Jacobi,
                 PpePreconditioner::Ilu0 => CasePreconditioner::Ilu0,
+                PpePreconditioner::Amg => CasePreconditioner::Amg,
             },
             reorder_interval,
             correction_min_eigenvalue,
@@ -284,6 +287,7 @@ impl CaseParameters {
             ppe_preconditioner: match self.ppe_preconditioner {
                 CasePreconditioner::Jacobi => PpePreconditioner::Jacobi,
                 CasePreconditioner::Ilu0 => PpePreconditioner::Ilu0,
+                CasePreconditioner::Amg => PpePreconditioner::Amg,
             },
             reorder_interval: self.reorder_interval,
             correction_min_eigenvalue: self.correction_min_eigenvalue,

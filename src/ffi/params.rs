@@ -28,6 +28,8 @@ pub enum MdbcPreconditioner {
     Jacobi = 0,
     /// Incomplete LU on the matrix pattern.
     Ilu0 = 1,
+    /// Smoothed-aggregation algebraic multigrid (one V-cycle per application).
+    Amg = 2,
 }
 
 /// Every tunable of the solver, SI units. Fill it with `mdbc_params_init`, then change fields.
@@ -84,7 +86,8 @@ pub struct MdbcParams {
     pub ppe_tolerance: f64,
     /// Iteration limit of the PPE solve (>= 1). Default 2000.
     pub ppe_max_iterations: i32,
-    /// `MDBC_PRECONDITIONER_JACOBI` or `MDBC_PRECONDITIONER_ILU0`. Default ILU(0).
+    /// `MDBC_PRECONDITIONER_JACOBI`, `MDBC_PRECONDITIONER_ILU0` or `MDBC_PRECONDITIONER_AMG`.
+    /// Default ILU(0).
     pub ppe_preconditioner: i32,
     /// Steps between reorderings of the fluid by cell; 0 never. Default 25.
     pub reorder_interval: i32,
@@ -160,6 +163,7 @@ impl From<&Parameters> for MdbcParams {
             ppe_preconditioner: match p.ppe_preconditioner {
                 PpePreconditioner::Jacobi => MdbcPreconditioner::Jacobi,
                 PpePreconditioner::Ilu0 => MdbcPreconditioner::Ilu0,
+                PpePreconditioner::Amg => MdbcPreconditioner::Amg,
             } as i32,
             reorder_interval: c_count(p.reorder_interval),
             correction_min_eigenvalue: p.correction_min_eigenvalue,
@@ -195,11 +199,12 @@ impl MdbcParams {
         let ppe_preconditioner = match self.ppe_preconditioner {
             x if x == MdbcPreconditioner::Jacobi as i32 => PpePreconditioner::Jacobi,
             x if x == MdbcPreconditioner::Ilu0 as i32 => PpePreconditioner::Ilu0,
+            x if x == MdbcPreconditioner::Amg as i32 => PpePreconditioner::Amg,
             x => {
                 return Err(bad_enum(
                     "params.ppe_preconditioner",
                     x,
-                    "MDBC_PRECONDITIONER_JACOBI (0) or MDBC_PRECONDITIONER_ILU0 (1)",
+                    "MDBC_PRECONDITIONER_JACOBI (0), MDBC_PRECONDITIONER_ILU0 (1) or MDBC_PRECONDITIONER_AMG (2)",
                 ))
             }
         };

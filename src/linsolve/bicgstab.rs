@@ -1,5 +1,6 @@
 //! Right-preconditioned BiCGStab (van der Vorst 1992), parallel with rayon.
 
+use super::amg::{Amg, AmgWork};
 use super::csr::{with_csr, CsrRef};
 use super::precond::{Ilu0, Jacobi, Preconditioner};
 use super::vecops::{axpy, copy, dot, for_chunks, norm2};
@@ -40,6 +41,7 @@ pub struct BiCgStab {
     pub preconditioner: Preconditioner,
     jacobi: Jacobi,
     ilu: Ilu0,
+    amg: Amg,
     work: Workspace,
 }
 
@@ -52,6 +54,7 @@ struct Workspace {
     p_hat: Vec<f64>,
     s_hat: Vec<f64>,
     t: Vec<f64>,
+    amg: AmgWork,
 }
 
 impl Workspace {
@@ -87,6 +90,7 @@ impl BiCgStab {
             preconditioner,
             jacobi: Jacobi::default(),
             ilu: Ilu0::default(),
+            amg: Amg::default(),
             work: Workspace::default(),
         }
     }
@@ -132,6 +136,7 @@ impl BiCgStab {
             Preconditioner::None => {}
             Preconditioner::Jacobi => self.jacobi.update_csr(a)?,
             Preconditioner::Ilu0 => self.ilu.factor_csr(a)?,
+            Preconditioner::Amg => self.amg.setup_csr(a)?,
         }
         self.work.resize(n);
         let tol_abs = self.tolerance * b_norm;
@@ -142,11 +147,12 @@ impl BiCgStab {
         result
     }
 
-    fn precondition(&self, r: &[f64], z: &mut [f64]) {
+    fn precondition(&self, r: &[f64], z: &mut [f64], amg: &mut AmgWork) {
         match self.preconditioner {
             Preconditioner::None => copy(r, z),
             Preconditioner::Jacobi => self.jacobi.apply_unchecked(r, z),
             Preconditioner::Ilu0 => self.ilu.apply_unchecked(r, z),
+            Preconditioner::Amg => self.amg.apply_with(r, z, amg),
         }
     }
 
@@ -213,7 +219,7 @@ impl BiCgStab {
                         }
                     });
                 }
-                self.precondition(&w.p, &mut w.p_hat);
+                self.precondition(&w.p, &mut w.p_hat, &mut w.amg);
                 a.mul_vec(&w.p_hat, &mut w.v);
                 let rv = dot(&w.r_hat, &w.v);
                 let v_norm = norm2(&w.v);
@@ -239,7 +245,7 @@ impl BiCgStab {
                     axpy(alpha, &w.p_hat, x);
                     break;
                 }
-                self.precondition(&w.r, &mut w.s_hat);
+                self.precondition(&w.r, &mut w.s_hat, &mut w.amg);
                 a.mul_vec(&w.s_hat, &mut w.t);
                 let tt = dot(&w.t, &w.t);
                 let ts = dot(&w.t, &w.r);

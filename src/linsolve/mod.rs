@@ -1,10 +1,12 @@
 //! Linear solvers for the pressure Poisson equation, behind the [`LinearSolver`] trait.
 //!
-//! The native backend is a parallel BiCGStab with Jacobi or ILU(0) preconditioning. A PETSc
+//! The native backend is a parallel BiCGStab with Jacobi, ILU(0) or smoothed-aggregation
+//! algebraic multigrid preconditioning. A PETSc
 //! backend implements the same trait behind the `petsc` Cargo feature.
 
 use crate::math::Real;
 
+mod amg;
 mod bicgstab;
 mod csr;
 mod precond;
@@ -13,6 +15,7 @@ pub mod vecops;
 #[cfg(feature = "petsc")]
 pub mod petsc;
 
+pub use amg::{Amg, MAX_LEVELS as AMG_MAX_LEVELS};
 pub use bicgstab::{BiCgStab, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{Ilu0, Jacobi, Preconditioner};
@@ -160,6 +163,7 @@ fn native_from_params(params: &crate::Parameters) -> Result<BiCgStab, String> {
     linear.preconditioner = match params.ppe_preconditioner {
         crate::params::PpePreconditioner::Jacobi => Preconditioner::Jacobi,
         crate::params::PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
+        crate::params::PpePreconditioner::Amg => Preconditioner::Amg,
     };
     Ok(linear)
 }

@@ -16,15 +16,20 @@ pub enum Preconditioner {
     /// (the default). Much stronger than Jacobi; its triangular solves are sequential.
     #[default]
     Ilu0,
+    /// Smoothed-aggregation algebraic multigrid, one V-cycle per application
+    /// ([`Amg`](super::Amg)): iterations nearly independent of the problem size, every stage
+    /// parallel.
+    Amg,
 }
 
 impl Preconditioner {
-    /// Short name: `"none"`, `"jacobi"` or `"ilu0"`.
+    /// Short name: `"none"`, `"jacobi"`, `"ilu0"` or `"amg"`.
     pub fn name(&self) -> &'static str {
         match self {
             Preconditioner::None => "none",
             Preconditioner::Jacobi => "jacobi",
             Preconditioner::Ilu0 => "ilu0",
+            Preconditioner::Amg => "amg",
         }
     }
 }

@@ -1,0 +1,738 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996), used as a
+//! preconditioner: one V-cycle per application.
+//!
+//! # Set-up
+//!
+//! Level by level, from the matrix `A` of the finest level:
+//!
+//! 1. **Strength.** `j` is strongly connected to `i` when `|a_ij| >= theta sqrt(|a_ii a_jj|)`
+//!    ([`Amg::strength_threshold`], 0.08 by default, a common choice in two dimensions).
+//! 2. **Aggregation** (the three greedy passes of Vaněk et al.). Pass 1 walks the unknowns in
+//!    order and makes an aggregate of every unknown whose strong neighbours are all still free,
+//!    together with those neighbours. Pass 2 attaches each unknown left over to the pass-1
+//!    aggregate it is most strongly connected to. Pass 3 groups what is still left (unknowns with
+//!    no strong connection to an aggregate) with their free strong neighbours.
+//! 3. **Prolongation.** The tentative prolongator `P0` is piecewise constant over the aggregates
+//!    (the constant is the near null space of the PPE: a Laplacian with unit row scaling). It is
+//!    smoothed by one damped Jacobi step, `P = (I - omega D^-1 A) P0` with
+//!    `omega = 4 / (3 rho)`, `rho` the Gershgorin bound of the spectral radius of `D^-1 A`.
+//! 4. **Coarse operator.** `A_c = R A P` with `R = P^T` (Galerkin).
+//!
+//! Coarsening stops when a level has at most [`Amg::coarse_size`] unknowns (solved exactly by a
+//! dense LU), when aggregation no longer halves the number of unknowns, or after
+//! [`MAX_LEVELS`] levels.
+//!
+//! # Application
+//!
+//! A V-cycle with damped Jacobi smoothing (`omega = 4 / (3 rho)` again), [`Amg::pre_sweeps`]
+//! before and [`Amg::post_sweeps`] after the coarse-grid correction, from a zero initial guess.
+//! The cycle is a fixed linear operator, so it can precondition BiCGStab. Every kernel
+//! (Jacobi, matrix-vector products, restriction, prolongation) is parallel over rows and sums
+//! each row in storage order, and the set-up is sequential or row-parallel with per-row sums in
+//! a fixed order: the result does not depend on the thread count.
+//!
+//! Unlike ILU(0), whose iterations grow with the number of unknowns (like `1/dx` for a
+//! Laplacian), the number of Krylov iterations with this preconditioner stays nearly constant as
+//! the particle count grows, and every stage runs in parallel.
+
+use rayon::prelude::*;
+
+use super::csr::{with_csr, CsrRef};
+use super::{CsrMatrix, SolveError};
+
+/// Largest number of levels of the hierarchy, the finest included.
+pub const MAX_LEVELS: usize = 25;
+
+/// Rows from which the kernels of this module run in parallel.
+const PAR_ROWS: usize = 4096;
+
+/// Rows per parallel task.
+const CHUNK_ROWS: usize = 1024;
+
+const FREE: u32 = u32::MAX;
+
+/// Sparse matrix in compressed sparse row form with 32-bit column indices.
+#[derive(Clone, Debug, Default)]
+struct Csr {
+    nrows: usize,
+    ncols: usize,
+    indptr: Vec<usize>,
+    indices: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl Csr {
+    fn from_ref(a: &CsrRef<'_>) -> Self {
+        Csr {
+            nrows: a.nrows,
+            ncols: a.ncols,
+            indptr: a.indptr.to_vec(),
+            indices: a.indices.iter().map(|&c| c as u32).collect(),
+            values: a.data.to_vec(),
+        }
+    }
+
+    #[inline]
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let (s, e) = (self.indptr[i], self.indptr[i + 1]);
+        (&self.indices[s..e], &self.values[s..e])
+    }
+
+    fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// `y = A x`.
+    fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        let rows = |first: usize, out: &mut [f64]| {
+            for (k, yi) in out.iter_mut().enumerate() {
+                let (cols, vals) = self.row(first + k);
+                let mut s = 0.0;
+                for (c, v) in cols.iter().zip(vals) {
+                    s += v * x[*c as usize];
+                }
+                *yi = s;
+            }
+        };
+        if self.nrows < PAR_ROWS {
+            rows(0, y);
+        } else {
+            y.par_chunks_mut(CHUNK_ROWS)
+                .enumerate()
+                .for_each(|(c, out)| rows(c * CHUNK_ROWS, out));
+        }
+    }
+
+    /// `y += A x`.
+    fn mul_vec_add(&self, x: &[f64], y: &mut [f64]) {
+        let rows = |first: usize, out: &mut [f64]| {
+            for (k, yi) in out.iter_mut().enumerate() {
+                let (cols, vals) = self.row(first + k);
+                let mut s = 0.0;
+                for (c, v) in cols.iter().zip(vals) {
+                    s += v * x[*c as usize];
+                }
+                *yi += s;
+            }
+        };
+        if self.nrows < PAR_ROWS {
+            rows(0, y);
+        } else {
+            y.par_chunks_mut(CHUNK_ROWS)
+                .enumerate()
+                .for_each(|(c, out)| rows(c * CHUNK_ROWS, out));
+        }
+    }
+
+    /// The transpose, columns of each row in increasing order.
+    fn transpose(&self) -> Csr {
+        let mut count = vec![0usize; self.ncols + 1];
+        for &c in &self.indices {
+            count[c as usize + 1] += 1;
+        }
+        for k in 0..self.ncols {
+            count[k + 1] += count[k];
+        }
+        let indptr = count.clone();
+        let mut next = count;
+        let mut indices = vec![0u32; self.nnz()];
+        let mut values = vec![0.0; self.nnz()];
+        for i in 0..self.nrows {
+            let (cols, vals) = self.row(i);
+            for (&c, &v) in cols.iter().zip(vals) {
+                let p = next[c as usize];
+                indices[p] = i as u32;
+                values[p] = v;
+                next[c as usize] += 1;
+            }
+        }
+        Csr {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            indptr,
+            indices,
+            values,
+        }
+    }
+
+    /// `A B` by Gustavson's row-by-row algorithm; the columns of a row come in the order they
+    /// are first reached, and each entry is summed in a fixed order.
+    fn matmul(&self, b: &Csr) -> Csr {
+        let ncols = b.ncols;
+        let row_block = |first: usize, last: usize, marker: &mut Vec<usize>| {
+            marker.resize(ncols, usize::MAX);
+            let mut lens = Vec::with_capacity(last - first);
+            // Room for the product's usual fill without regrowing.
+            let guess = 2 * (self.indptr[last] - self.indptr[first]);
+            let mut idx: Vec<u32> = Vec::with_capacity(guess);
+            let mut val: Vec<f64> = Vec::with_capacity(guess);
+            for i in first..last {
+                let start = idx.len();
+                let (ac, av) = self.row(i);
+                for (&k, &aik) in ac.iter().zip(av) {
+                    let (bc, bv) = b.row(k as usize);
+                    for (&j, &bkj) in bc.iter().zip(bv) {
+                        let m = marker[j as usize];
+                        if m == usize::MAX {
+                            marker[j as usize] = idx.len();
+                            idx.push(j);
+                            val.push(aik * bkj);
+                        } else {
+                            val[m] += aik * bkj;
+                        }
+                    }
+                }
+                // Reset the markers of this row (they point into this block's storage).
+                for &j in &idx[start..] {
+                    marker[j as usize] = usize::MAX;
+                }
+                lens.push(idx.len() - start);
+            }
+            (lens, idx, val)
+        };
+        let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = if self.nrows < PAR_ROWS {
+            let mut marker = Vec::new();
+            vec![row_block(0, self.nrows, &mut marker)]
+        } else {
+            let starts: Vec<usize> = (0..self.nrows).step_by(CHUNK_ROWS).collect();
+            starts
+                .par_iter()
+                .map_init(Vec::new, |marker, &s| {
+                    row_block(s, (s + CHUNK_ROWS).min(self.nrows), marker)
+                })
+                .collect()
+        };
+        let nnz: usize = blocks.iter().map(|b| b.1.len()).sum();
+        let mut out = Csr {
+            nrows: self.nrows,
+            ncols,
+            indptr: Vec::with_capacity(self.nrows + 1),
+            indices: Vec::with_capacity(nnz),
+            values: Vec::with_capacity(nnz),
+        };
+        out.indptr.push(0);
+        for (lens, idx, val) in blocks {
+            for l in lens {
+                let last = *out.indptr.last().unwrap_or(&0);
+                out.indptr.push(last + l);
+            }
+            out.indices.extend_from_slice(&idx);
+            out.values.extend_from_slice(&val);
+        }
+        out
+    }
+}
+
+/// One level of the hierarchy.
+#[derive(Clone, Debug, Default)]
+struct Level {
+    /// Operator of this level.
+    a: Csr,
+    /// `omega / a_ii` of the damped Jacobi smoother.
+    scaled_inv_diag: Vec<f64>,
+    /// Prolongation from the next coarser level (`n x n_coarse`); empty on the coarsest level.
+    p: Csr,
+    /// Restriction to the next coarser level (`P^T`).
+    r: Csr,
+}
+
+/// Dense LU factors of the coarsest operator.
+#[derive(Clone, Debug)]
+struct CoarseLu(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>);
+
+/// Scratch vectors of one V-cycle, per level.
+#[derive(Clone, Debug, Default)]
+pub struct AmgWork {
+    x: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+    t: Vec<Vec<f64>>,
+}
+
+/// Smoothed-aggregation algebraic multigrid preconditioner (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct Amg {
+    /// Strength-of-connection threshold `theta`. Default 0.08.
+    pub strength_threshold: f64,
+    /// Largest coarsest level, solved by a dense LU. Default 128.
+    pub coarse_size: usize,
+    /// Jacobi sweeps before the coarse-grid correction. Default 2.
+    pub pre_sweeps: usize,
+    /// Jacobi sweeps after the coarse-grid correction. Default 2.
+    pub post_sweeps: usize,
+    levels: Vec<Level>,
+    coarse: Option<CoarseLu>,
+    /// `1 / a_ii` of the matrix given to [`Amg::setup`]: the hierarchy is built for `D^-1 A`.
+    row_scale: Vec<f64>,
+}
+
+impl Default for Amg {
+    fn default() -> Self {
+        Amg {
+            strength_threshold: 0.08,
+            coarse_size: 128,
+            pre_sweeps: 2,
+            post_sweeps: 2,
+            levels: Vec::new(),
+            coarse: None,
+            row_scale: Vec::new(),
+        }
+    }
+}
+
+impl Amg {
+    /// Builds the hierarchy of `a` with the default settings.
+    ///
+    /// # Errors
+    ///
+    /// As [`Amg::setup`].
+    pub fn new(a: &CsrMatrix) -> Result<Self, SolveError> {
+        let mut m = Amg::default();
+        m.setup(a)?;
+        Ok(m)
+    }
+
+    /// (Re)builds the hierarchy of `a` with the current settings.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::Dimension`] for a non-square matrix; [`SolveError::Preconditioner`] for a
+    /// zero, missing or non-finite diagonal entry (naming the row) on any level, or a singular
+    /// coarsest operator. After an error the preconditioner is empty.
+    pub fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
+        if a.rows() != a.cols() {
+            return Err(SolveError::Dimension(format!(
+                "AMG: matrix is {}x{}, not square",
+                a.rows(),
+                a.cols()
+            )));
+        }
+        with_csr(a, |m| self.setup_csr(m))
+    }
+
+    pub(crate) fn setup_csr(&mut self, a: &CsrRef<'_>) -> Result<(), SolveError> {
+        self.levels.clear();
+        self.coarse = None;
+        let mut fine = Csr::from_ref(a);
+        let r = jacobi_data(&fine, 0).and_then(|(inv, _)| {
+            for (i, &s) in inv.iter().enumerate() {
+                let (b, e) = (fine.indptr[i], fine.indptr[i + 1]);
+                for v in &mut fine.values[b..e] {
+                    *v *= s;
+                }
+            }
+            self.row_scale = inv;
+            self.build(fine)
+        });
+        if r.is_err() {
+            self.levels.clear();
+            self.coarse = None;
+            self.row_scale.clear();
+        }
+        r
+    }
+
+    fn build(&mut self, mut a: Csr) -> Result<(), SolveError> {
+        loop {
+            let depth = self.levels.len();
+            let (inv_diag, rho) = jacobi_data(&a, depth)?;
+            let omega = 4.0 / (3.0 * rho);
+            let scaled_inv_diag: Vec<f64> = inv_diag.iter().map(|d| omega * d).collect();
+            let n = a.nrows;
+            let coarsest = n <= self.coarse_size || depth + 1 >= MAX_LEVELS;
+            let aggregates = if coarsest {
+                None
+            } else {
+                let (agg, n_agg) = aggregate(&a, self.strength_threshold);
+                // Stop when aggregation stalls (isolated unknowns) or produces nothing.
+                (n_agg > 0 && 2 * n_agg <= n).then_some((agg, n_agg))
+            };
+            let Some((agg, n_agg)) = aggregates else {
+                self.coarse = Some(coarse_lu(&a, depth)?);
+                self.levels.push(Level {
+                    a,
+                    scaled_inv_diag,
+                    p: Csr::default(),
+                    r: Csr::default(),
+                });
+                return Ok(());
+            };
+            let p = smoothed_prolongator(&a, self.strength_threshold, omega, &agg, n_agg);
+            let r = p.transpose();
+            let coarse = r.matmul(&a.matmul(&p));
+            self.levels.push(Level {
+                a,
+                scaled_inv_diag,
+                p,
+                r,
+            });
+            a = coarse;
+        }
+    }
+
+    /// Size of the operator (0 when not built).
+    pub fn len(&self) -> usize {
+        self.levels.first().map_or(0, |l| l.a.nrows)
+    }
+
+    /// Whether the preconditioner is empty (not built, built for a 0x0 matrix, or failed).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of unknowns on each level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.nrows).collect()
+    }
+
+    /// Operator complexity: stored entries of all levels over those of the finest.
+    pub fn operator_complexity(&self) -> f64 {
+        let fine = self.levels.first().map_or(0, |l| l.a.nnz());
+        if fine == 0 {
+            return 0.0;
+        }
+        self.levels.iter().map(|l| l.a.nnz()).sum::<usize>() as f64 / fine as f64
+    }
+
+    /// Applies one V-cycle, `z = M^-1 r`.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::Dimension`] when `r` or `z` does not have [`Amg::len`] entries.
+    pub fn apply(&self, r: &[f64], z: &mut [f64]) -> Result<(), SolveError> {
+        if r.len() != self.len() || z.len() != self.len() {
+            return Err(SolveError::Dimension(format!(
+                "AMG: preconditioner of size {} applied to vectors of length {} and {}",
+                self.len(),
+                r.len(),
+                z.len()
+            )));
+        }
+        let mut work = AmgWork::default();
+        self.apply_with(r, z, &mut work);
+        Ok(())
+    }
+
+    /// One V-cycle with caller-provided scratch (sizes are adjusted as needed).
+    pub(crate) fn apply_with(&self, r: &[f64], z: &mut [f64], work: &mut AmgWork) {
+        if self.levels.is_empty() {
+            z.copy_from_slice(r);
+            return;
+        }
+        let nl = self.levels.len();
+        for v in [&mut work.x, &mut work.b, &mut work.t] {
+            v.resize_with(nl, Vec::new);
+        }
+        for (l, level) in self.levels.iter().enumerate() {
+            let n = level.a.nrows;
+            work.x[l].resize(n, 0.0);
+            work.b[l].resize(n, 0.0);
+            work.t[l].resize(n, 0.0);
+        }
+        for ((b, ri), s) in work.b[0].iter_mut().zip(r).zip(&self.row_scale) {
+            *b = ri * s;
+        }
+        self.cycle(0, work);
+        z.copy_from_slice(&work.x[0]);
+    }
+
+    fn cycle(&self, l: usize, w: &mut AmgWork) {
+        let level = &self.levels[l];
+        if l + 1 == self.levels.len() {
+            let coarse = self
+                .coarse
+                .as_ref()
+                .expect("the coarsest level has its factors");
+            let b = nalgebra::DVector::from_column_slice(&w.b[l]);
+            match coarse.0.solve(&b) {
+                Some(x) => w.x[l].copy_from_slice(x.as_slice()),
+                None => w.x[l].fill(0.0),
+            }
+            return;
+        }
+        // Pre-smoothing from x = 0: the first sweep is x = omega D^-1 b.
+        {
+            let (x, b) = (&mut w.x[l], &w.b[l]);
+            par_rows(x, |o, xc| {
+                for (k, xi) in xc.iter_mut().enumerate() {
+                    *xi = level.scaled_inv_diag[o + k] * b[o + k];
+                }
+            });
+        }
+        for _ in 1..self.pre_sweeps.max(1) {
+            jacobi_sweep(level, &mut w.x[l], &w.b[l], &mut w.t[l]);
+        }
+        // Residual, restricted to the coarse level.
+        {
+            let (x, b, t) = (&w.x[l], &w.b[l], &mut w.t[l]);
+            level.a.mul_vec(x, t);
+            par_rows(t, |o, tc| {
+                for (k, ti) in tc.iter_mut().enumerate() {
+                    *ti = b[o + k] - *ti;
+                }
+            });
+        }
+        {
+            let (lo, hi) = w.b.split_at_mut(l + 1);
+            level.r.mul_vec(&w.t[l], &mut hi[0]);
+            let _ = lo;
+        }
+        self.cycle(l + 1, w);
+        {
+            let (lo, hi) = w.x.split_at_mut(l + 1);
+            level.p.mul_vec_add(&hi[0], &mut lo[l]);
+        }
+        for _ in 0..self.post_sweeps {
+            jacobi_sweep(level, &mut w.x[l], &w.b[l], &mut w.t[l]);
+        }
+    }
+}
+
+/// Runs `f(offset, chunk)` over `v`, in parallel for long vectors.
+fn par_rows(v: &mut [f64], f: impl Fn(usize, &mut [f64]) + Sync) {
+    if v.len() < PAR_ROWS {
+        f(0, v);
+    } else {
+        v.par_chunks_mut(CHUNK_ROWS)
+            .enumerate()
+            .for_each(|(c, chunk)| f(c * CHUNK_ROWS, chunk));
+    }
+}
+
+/// One damped Jacobi sweep `x += omega D^-1 (b - A x)`; `t` is scratch.
+fn jacobi_sweep(level: &Level, x: &mut [f64], b: &[f64], t: &mut [f64]) {
+    level.a.mul_vec(x, t);
+    par_rows(x, |o, xc| {
+        for (k, xi) in xc.iter_mut().enumerate() {
+            let i = o + k;
+            *xi += level.scaled_inv_diag[i] * (b[i] - t[i]);
+        }
+    });
+}
+
+/// Inverse diagonal and an estimate of the spectral radius of `D^-1 A`: power iteration,
+/// capped by the Gershgorin bound.
+fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
+    let mut inv = Vec::with_capacity(a.nrows);
+    let mut bound = 0.0f64;
+    for i in 0..a.nrows {
+        let (cols, vals) = a.row(i);
+        let mut d = 0.0;
+        let mut found = false;
+        let mut abs_sum = 0.0;
+        for (&c, &v) in cols.iter().zip(vals) {
+            if c as usize == i {
+                d += v;
+                found = true;
+            }
+            abs_sum += v.abs();
+        }
+        let di = 1.0 / d;
+        if !found || d == 0.0 || !d.is_finite() || !di.is_finite() {
+            return Err(SolveError::Preconditioner(format!(
+                "AMG: diagonal entry of row {i} on level {depth} is {}",
+                if found {
+                    format!("{d:e}")
+                } else {
+                    "missing".to_string()
+                }
+            )));
+        }
+        inv.push(di);
+        bound = bound.max(abs_sum / d.abs());
+    }
+    if !(bound.is_finite() && bound > 0.0) {
+        bound = 1.0;
+    }
+    Ok((inv.clone(), power_estimate(a, &inv, bound)))
+}
+
+/// Estimate of the spectral radius of `D^-1 A` by power iteration, at most `bound`.
+fn power_estimate(a: &Csr, inv_diag: &[f64], bound: f64) -> f64 {
+    let n = a.nrows;
+    if n == 0 {
+        return bound;
+    }
+    let mut x: Vec<f64> = (0..n)
+        .map(|i| 1.0 + ((i.wrapping_mul(2654435761) >> 7) % 1000) as f64 * 1e-3)
+        .collect();
+    let mut y = vec![0.0; n];
+    let mut est = bound;
+    for _ in 0..POWER_ITERATIONS {
+        let nx = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if nx == 0.0 {
+            return bound;
+        }
+        a.mul_vec(&x, &mut y);
+        for (yi, d) in y.iter_mut().zip(inv_diag) {
+            *yi *= d;
+        }
+        let ny = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+        est = ny / nx;
+        std::mem::swap(&mut x, &mut y);
+    }
+    (POWER_SAFETY * est).min(bound)
+}
+
+const POWER_ITERATIONS: usize = 8;
+
+/// Factor on the power estimate, which approaches the spectral radius from below.
+const POWER_SAFETY: f64 = 1.1;
+
+/// Greedy aggregation of the strength graph (module documentation); returns the aggregate of
+/// every unknown and the number of aggregates.
+fn aggregate(a: &Csr, theta: f64) -> (Vec<u32>, usize) {
+    let n = a.nrows;
+    let diag = abs_diagonal(a);
+    // Strong neighbours of every row, in storage order, with the connection's magnitude.
+    let mut strong_ptr = Vec::with_capacity(n + 1);
+    let mut strong: Vec<(u32, f64)> = Vec::new();
+    strong_ptr.push(0);
+    for i in 0..n {
+        let (cols, vals) = a.row(i);
+        for (&c, &v) in cols.iter().zip(vals) {
+            let j = c as usize;
+            if j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt() && v != 0.0 {
+                strong.push((c, v.abs()));
+            }
+        }
+        strong_ptr.push(strong.len());
+    }
+    let nbrs = |i: usize| &strong[strong_ptr[i]..strong_ptr[i + 1]];
+    let mut agg = vec![FREE; n];
+    let mut count = 0u32;
+    // Pass 1: roots whose whole strong neighbourhood is free.
+    for i in 0..n {
+        if agg[i] != FREE || nbrs(i).is_empty() {
+            continue;
+        }
+        if nbrs(i).iter().all(|&(j, _)| agg[j as usize] == FREE) {
+            agg[i] = count;
+            for &(j, _) in nbrs(i) {
+                agg[j as usize] = count;
+            }
+            count += 1;
+        }
+    }
+    // Pass 2: attach leftovers to the pass-1 aggregate they are most strongly connected to.
+    let first = agg.clone();
+    for (i, gi) in agg.iter_mut().enumerate() {
+        if *gi != FREE {
+            continue;
+        }
+        let best = nbrs(i)
+            .iter()
+            .filter(|&&(j, _)| first[j as usize] != FREE)
+            .fold(None, |best: Option<(u32, f64)>, &(j, s)| match best {
+                Some((_, b)) if b >= s => best,
+                _ => Some((first[j as usize], s)),
+            });
+        if let Some((g, _)) = best {
+            *gi = g;
+        }
+    }
+    // Pass 3: what is left forms new aggregates with its free strong neighbours.
+    for i in 0..n {
+        if agg[i] != FREE {
+            continue;
+        }
+        agg[i] = count;
+        for &(j, _) in nbrs(i) {
+            if agg[j as usize] == FREE {
+                agg[j as usize] = count;
+            }
+        }
+        count += 1;
+    }
+    (agg, count as usize)
+}
+
+/// `P = (I - omega D_F^-1 A_F) P0`, `P0` the piecewise-constant prolongator of `agg` and `A_F`
+/// the filtered matrix: the strong connections of `A` (threshold `theta`), the weak ones added
+/// to the diagonal so that the row sums, and with them the smoothing of the constant, are kept.
+fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usize) -> Csr {
+    let n = a.nrows;
+    let diag = abs_diagonal(a);
+    let mut out = Csr {
+        nrows: n,
+        ncols: n_agg,
+        indptr: Vec::with_capacity(n + 1),
+        indices: Vec::with_capacity(4 * n),
+        values: Vec::with_capacity(4 * n),
+    };
+    out.indptr.push(0);
+    let mut marker = vec![usize::MAX; n_agg];
+    let filter = std::env::var("AMG_NOFILTER").is_err();
+    for i in 0..n {
+        let start = out.indices.len();
+        let (cols, vals) = a.row(i);
+        let is_strong = |c: u32, v: f64| {
+            let j = c as usize;
+            j != i && (!filter || v.abs() >= theta * (diag[i] * diag[j]).sqrt())
+        };
+        let mut d = 0.0;
+        for (&c, &v) in cols.iter().zip(vals) {
+            if !is_strong(c, v) {
+                d += v;
+            }
+        }
+        let s = if d != 0.0 && d.is_finite() {
+            omega / d
+        } else {
+            0.0
+        };
+        let mut add = |g: u32, v: f64, out: &mut Csr| {
+            let m = marker[g as usize];
+            if m == usize::MAX {
+                marker[g as usize] = out.indices.len();
+                out.indices.push(g);
+                out.values.push(v);
+            } else {
+                out.values[m] += v;
+            }
+        };
+        add(agg[i], 1.0 - s * d, &mut out);
+        for (&c, &v) in cols.iter().zip(vals) {
+            if is_strong(c, v) {
+                add(agg[c as usize], -s * v, &mut out);
+            }
+        }
+        for &g in &out.indices[start..] {
+            marker[g as usize] = usize::MAX;
+        }
+        out.indptr.push(out.indices.len());
+    }
+    out
+}
+
+/// `|a_ii|` of every row (0 for a missing diagonal).
+fn abs_diagonal(a: &Csr) -> Vec<f64> {
+    (0..a.nrows)
+        .map(|i| {
+            let (cols, vals) = a.row(i);
+            cols.iter()
+                .zip(vals)
+                .filter(|(&c, _)| c as usize == i)
+                .map(|(_, v)| v.abs())
+                .sum()
+        })
+        .collect()
+}
+
+/// Dense LU of the coarsest operator.
+fn coarse_lu(a: &Csr, depth: usize) -> Result<CoarseLu, SolveError> {
+    let n = a.nrows;
+    let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        let (cols, vals) = a.row(i);
+        for (&c, &v) in cols.iter().zip(vals) {
+            m[(i, c as usize)] += v;
+        }
+    }
+    let lu = m.lu();
+    if n > 0 && !lu.is_invertible() {
+        return Err(SolveError::Preconditioner(format!(
+            "AMG: the coarsest operator (level {depth}, {n} unknowns) is singular"
+        )));
+    }
+    Ok(CoarseLu(lu))
+}

@@ -1,0 +1,368 @@
+//! Tests of the smoothed-aggregation algebraic multigrid preconditioner (`linsolve::Amg`).
+
+use mdbc_isph::linsolve::{
+    spmv, Amg, BiCgStab, CsrMatrix, LinearSolver, Preconditioner, SolveError,
+};
+use sprs::TriMat;
+
+fn csr(n: usize, entries: &[(usize, usize, f64)]) -> CsrMatrix {
+    let mut t = TriMat::new((n, n));
+    for &(i, j, v) in entries {
+        t.add_triplet(i, j, v);
+    }
+    t.to_csr()
+}
+
+/// 5-point `-Δ` on the `m x m` interior nodes of the unit square (Dirichlet boundary
+/// eliminated), each row divided by its diagonal as the PPE's rows are.
+fn poisson(m: usize) -> CsrMatrix {
+    let id = |i: usize, j: usize| i * m + j;
+    let mut e = Vec::new();
+    for i in 0..m {
+        for j in 0..m {
+            e.push((id(i, j), id(i, j), 1.0));
+            let mut nb = |ii: usize, jj: usize| e.push((id(i, j), id(ii, jj), -0.25));
+            if i > 0 {
+                nb(i - 1, j);
+            }
+            if i + 1 < m {
+                nb(i + 1, j);
+            }
+            if j > 0 {
+                nb(i, j - 1);
+            }
+            if j + 1 < m {
+                nb(i, j + 1);
+            }
+        }
+    }
+    csr(m * m, &e)
+}
+
+/// A particle-like Laplacian: every node of an `m x m` lattice coupled to all nodes within a
+/// radius of 2.6 spacings with kernel-like weights `(1 - r / 2.6)^4`, row-scaled to a unit
+/// diagonal; the nodes of the top row are Dirichlet (eliminated, as the free surface), the
+/// other sides Neumann (a closed tank), so the operator is only just non-singular.
+fn particle_laplacian(m: usize) -> CsrMatrix {
+    let reach = 2.6f64;
+    let k = reach.ceil() as isize;
+    let rows = m - 1; // the top row is eliminated
+    let id = |i: usize, j: usize| i * m + j;
+    let mut e = Vec::new();
+    for i in 0..rows {
+        for j in 0..m {
+            let mut diag = 0.0;
+            let mut off = Vec::new();
+            for di in -k..=k {
+                for dj in -k..=k {
+                    let (ii, jj) = (i as isize + di, j as isize + dj);
+                    if (di, dj) == (0, 0)
+                        || ii < 0
+                        || jj < 0
+                        || ii >= m as isize
+                        || jj >= m as isize
+                    {
+                        continue;
+                    }
+                    let r = ((di * di + dj * dj) as f64).sqrt();
+                    if r >= reach {
+                        continue;
+                    }
+                    let w = (1.0 - r / reach).powi(4);
+                    diag += w;
+                    if (ii as usize) < rows {
+                        off.push((id(ii as usize, jj as usize), w));
+                    }
+                }
+            }
+            e.push((id(i, j), id(i, j), 1.0));
+            for (c, w) in off {
+                e.push((id(i, j), c, -w / diag));
+            }
+        }
+    }
+    csr(rows * m, &e)
+}
+
+fn mul(a: &CsrMatrix, x: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; a.rows()];
+    spmv(a, x, &mut y);
+    y
+}
+
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+fn rhs(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| 1.0 + ((i * 37) % 101) as f64 / 101.0)
+        .collect()
+}
+
+fn iterations(a: &CsrMatrix, pc: Preconditioner) -> usize {
+    let b = rhs(a.rows());
+    let mut s = BiCgStab::new(pc).with_max_iterations(5000);
+    let mut x = vec![0.0; a.rows()];
+    let info = s.solve(a, &b, &mut x).unwrap();
+    // Independent check of the answer.
+    let r: Vec<f64> = mul(a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    assert!(norm(&r) <= 1.01 * s.tolerance * norm(&b), "{pc:?}");
+    info.iterations
+}
+
+#[test]
+fn iterations_do_not_grow_with_the_problem_size() {
+    // From 1,024 to 262,144 unknowns (x 256): ILU(0)'s iterations grow like 1/h, roughly
+    // doubling per refinement; with AMG they must stay nearly flat. The bound, at most 1.5 times
+    // the count of the coarsest grid plus 2, leaves room for the extra level of each
+    // refinement but fails for anything that grows like 1/h (a factor of 16 over this range).
+    let mut amg = Vec::new();
+    let mut ilu = Vec::new();
+    for m in [32, 64, 128, 256, 512] {
+        let a = poisson(m);
+        amg.push(iterations(&a, Preconditioner::Amg));
+        if m <= 256 {
+            ilu.push(iterations(&a, Preconditioner::Ilu0));
+        }
+    }
+    eprintln!("poisson m = 32..512: AMG {amg:?}, ILU(0) (to 256) {ilu:?}");
+    for &it in &amg {
+        assert!(it <= amg[0] * 3 / 2 + 2, "AMG iterations {amg:?}");
+    }
+    // The contrast that makes AMG necessary for the scaling target: ILU(0) at least triples.
+    assert!(ilu[3] >= 3 * ilu[0], "ILU(0) iterations {ilu:?}");
+}
+
+#[test]
+fn particle_like_operator_converges_in_few_iterations() {
+    // The PPE's structure: wide kernel stencil, unit diagonal, one Dirichlet side. Ten
+    // iterations is about twice what the dam break's PPE needs (4.5 on average at dx = 5 mm);
+    // ILU(0) needs over 30 there and more here.
+    for m in [40, 120] {
+        let a = particle_laplacian(m);
+        let it = iterations(&a, Preconditioner::Amg);
+        let ilu = iterations(&a, Preconditioner::Ilu0);
+        eprintln!("particle Laplacian {m}x{m}: AMG {it}, ILU(0) {ilu} iterations");
+        assert!(it <= 10, "{m}: {it} iterations");
+        assert!(it < ilu, "{m}: AMG {it} vs ILU(0) {ilu}");
+    }
+}
+
+#[test]
+fn v_cycle_contracts_the_error() {
+    // As a stationary iteration x <- x + M^-1 (b - A x), one V-cycle per step, the residual must
+    // fall by at least half per cycle on Poisson. Four damped Jacobi sweeps (omega = 2/3) damp
+    // the oscillatory modes by (2/3)^4 = 0.2 at best, and the aggregation's coarse correction
+    // leaves some more (0.32 measured with the coarse level solved exactly, 0.39 with four
+    // levels); Jacobi alone converges at 1 - O(h^2), above 0.999 here, and a wrong prolongator or
+    // coarse operator gives factors near or above 1.
+    let a = poisson(150);
+    let amg = Amg::new(&a).unwrap();
+    let b = rhs(a.rows());
+    let mut x = vec![0.0; a.rows()];
+    let mut r = b.clone();
+    let mut z = vec![0.0; a.rows()];
+    let r0 = norm(&r);
+    let cycles = 8;
+    for _ in 0..cycles {
+        amg.apply(&r, &mut z).unwrap();
+        for (xi, zi) in x.iter_mut().zip(&z) {
+            *xi += zi;
+        }
+        r = mul(&a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    }
+    let factor = (norm(&r) / r0).powf(1.0 / cycles as f64);
+    eprintln!(
+        "V-cycle convergence factor {factor:.3}, levels {:?}",
+        amg.level_sizes()
+    );
+    assert!(factor < 0.5, "convergence factor {factor}");
+}
+
+#[test]
+fn hierarchy_coarsens_and_stays_sparse() {
+    let a = poisson(200);
+    let amg = Amg::new(&a).unwrap();
+    let sizes = amg.level_sizes();
+    eprintln!(
+        "levels {sizes:?}, operator complexity {:.2}",
+        amg.operator_complexity()
+    );
+    assert_eq!(sizes[0], 40_000);
+    // Every level at most half the one above (the stopping rule), the last one small enough
+    // for the dense LU.
+    for w in sizes.windows(2) {
+        assert!(2 * w[1] <= w[0], "{sizes:?}");
+    }
+    assert!(*sizes.last().unwrap() <= amg.coarse_size, "{sizes:?}");
+    // Aggregates of 3x3 nodes coarsen a 5-point stencil by about 9 per level; the smoothed
+    // coarse operators have 9-point stencils, so the complexity is about 1 + 9/5 / 9 + ... ~
+    // 1.3; 2 would mean a hierarchy whose cycle costs more than twice a fine-level sweep.
+    assert!(
+        amg.operator_complexity() < 2.0,
+        "{}",
+        amg.operator_complexity()
+    );
+}
+
+#[test]
+fn small_system_is_solved_exactly() {
+    // At most `coarse_size` unknowns: a single level, the dense LU, so M^-1 = A^-1 and one
+    // application solves the system to rounding.
+    let a = poisson(11);
+    let amg = Amg::new(&a).unwrap();
+    assert_eq!(amg.level_sizes(), vec![121]);
+    let b = rhs(121);
+    let mut z = vec![0.0; 121];
+    amg.apply(&b, &mut z).unwrap();
+    let r: Vec<f64> = mul(&a, &z).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    assert!(norm(&r) <= 1e-12 * norm(&b), "{:e}", norm(&r));
+}
+
+#[test]
+fn nonsymmetric_and_row_scaled_systems_converge() {
+    // Upwind convection-diffusion with every other row scaled by 1e5: the Jacobi smoother and
+    // the prolongator smoothing both divide by the diagonal, so the scaling must not matter.
+    let m = 80;
+    let h = 1.0 / (m + 1) as f64;
+    let (cx, cy) = (30.0 * h, 10.0 * h);
+    let id = |i: usize, j: usize| i * m + j;
+    let mut e = Vec::new();
+    for i in 0..m {
+        for j in 0..m {
+            let r = id(i, j);
+            let s = if r % 2 == 1 { 1e5 } else { 1.0 };
+            e.push((r, r, s * (4.0 + cx + cy)));
+            if i > 0 {
+                e.push((r, id(i - 1, j), s * (-1.0 - cx)));
+            }
+            if i + 1 < m {
+                e.push((r, id(i + 1, j), -s));
+            }
+            if j > 0 {
+                e.push((r, id(i, j - 1), s * (-1.0 - cy)));
+            }
+            if j + 1 < m {
+                e.push((r, id(i, j + 1), -s));
+            }
+        }
+    }
+    let a = csr(m * m, &e);
+    let it = iterations(&a, Preconditioner::Amg);
+    assert!(it <= 15, "{it} iterations");
+}
+
+#[test]
+fn bit_identical_for_any_thread_count() {
+    // 90,000 unknowns: every kernel of the set-up and the cycle takes its parallel path.
+    let a = particle_laplacian(300);
+    let b = rhs(a.rows());
+    let solve = || {
+        let mut s = BiCgStab::new(Preconditioner::Amg);
+        let mut x = vec![0.0; a.rows()];
+        let info = s.solve(&a, &b, &mut x).unwrap();
+        (x, info)
+    };
+    let (x1, i1) = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(solve);
+    for threads in [2, 3] {
+        let (x2, i2) = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(solve);
+        assert_eq!(i1, i2, "{threads} threads");
+        assert!(
+            x1.iter().zip(&x2).all(|(u, v)| u.to_bits() == v.to_bits()),
+            "{threads} threads"
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_and_leaves_it_empty() {
+    let rect = {
+        let mut t = TriMat::new((3, 4));
+        t.add_triplet(0, 0, 1.0);
+        t.to_csr::<usize>()
+    };
+    assert!(matches!(Amg::new(&rect), Err(SolveError::Dimension(_))));
+    // Row 1 has no diagonal entry.
+    let a = csr(3, &[(0, 0, 1.0), (1, 0, -0.5), (1, 2, -0.5), (2, 2, 1.0)]);
+    match Amg::new(&a) {
+        Err(SolveError::Preconditioner(m)) => assert!(m.contains("row 1"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    let mut amg = Amg::new(&poisson(30)).unwrap();
+    assert!(amg.setup(&a).is_err());
+    assert!(amg.is_empty());
+    // Wrong vector lengths.
+    let amg = Amg::new(&poisson(10)).unwrap();
+    let mut z = vec![0.0; 99];
+    assert!(matches!(
+        amg.apply(&[0.0; 100], &mut z),
+        Err(SolveError::Dimension(_))
+    ));
+    // Through BiCGStab the same error, not a panic.
+    let mut s = BiCgStab::new(Preconditioner::Amg);
+    let mut x = vec![0.0; 3];
+    assert!(matches!(
+        s.solve(&a, &[1.0, 1.0, 1.0], &mut x),
+        Err(SolveError::Preconditioner(_))
+    ));
+    assert_eq!(s.name(), "bicgstab+amg");
+}
+
+#[test]
+fn solver_with_amg_matches_ilu0_on_the_dam_break() {
+    // The same flow with either preconditioner: both solve every PPE to a relative residual of
+    // 1e-8, so the pressures may differ by the solver tolerance times the condition number, not
+    // by the physics. Over the first 100 steps of the dam break at dx = 20 mm the two runs must
+    // agree to 1e-4 rho g H in pressure and 1e-6 m in position; a preconditioner that changed
+    // the solution (a wrong row scaling, say) would show differences of order rho g H.
+    use mdbc_isph::geometry::presets;
+    use mdbc_isph::params::PpePreconditioner;
+    use mdbc_isph::{Parameters, Solver};
+    let run = |pc| {
+        let params = Parameters {
+            dx: 0.02,
+            ppe_preconditioner: pc,
+            ..Parameters::default()
+        };
+        let mut s = Solver::new(params, &presets::lobovsky_tank()).unwrap();
+        let mut iterations = 0;
+        for _ in 0..100 {
+            iterations += s.step().unwrap().ppe_iterations;
+        }
+        (s, iterations)
+    };
+    let (ilu, ilu_it) = run(PpePreconditioner::Ilu0);
+    let (amg, amg_it) = run(PpePreconditioner::Amg);
+    let (pi, pa) = (ilu.particles(), amg.particles());
+    let rho_g_h = 1000.0 * 9.81 * 0.3;
+    let dp = pi
+        .pressure
+        .iter()
+        .zip(&pa.pressure)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let dr = pi
+        .position
+        .iter()
+        .zip(&pa.position)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "dam break, 100 steps: max |dp| = {:.2e} rho g H, max |dr| = {dr:.2e} m; PPE iterations \
+         ILU(0) {ilu_it}, AMG {amg_it}",
+        dp / rho_g_h
+    );
+    assert!((ilu.time() - amg.time()).abs() < 1e-12);
+    assert!(dp <= 1e-4 * rho_g_h, "{dp}");
+    assert!(dr <= 1e-6, "{dr}");
+    assert!(amg_it < ilu_it, "AMG {amg_it} vs ILU(0) {ilu_it}");
+}
