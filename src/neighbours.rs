@@ -101,6 +101,9 @@ impl CellGrid {
     }
 }
 
+/// Query points per parallel task of [`Pairs::build`].
+const CHUNK_POINTS: usize = 256;
+
 /// Neighbour lists of a set of query points, in CSR layout, with the kernel data of each pair.
 ///
 /// For pair `k` of point `i`: `rij[k] = x_i - r_j`, `w[k] = W(|rij|)`, `gw[k] = grad_i W`.
@@ -151,44 +154,68 @@ impl Pairs {
     ) -> Self {
         let support = kernel.support();
         let s2 = support * support;
-        let lists: Vec<Vec<(u32, Vector, Real)>> = points
-            .par_iter()
+        // Points are processed in chunks, each chunk filling its own arrays (kernel values
+        // included) with one scratch list reused from point to point; the chunks are then
+        // concatenated in order.
+        let chunks: Vec<Pairs> = points
+            .par_chunks(CHUNK_POINTS)
             .enumerate()
-            .map(|(i, x)| {
-                let mut v = Vec::with_capacity(32);
-                grid.for_each_candidate(x, |j| {
-                    let d = x - positions[j];
-                    let r2 = d.norm_squared();
-                    if r2 < s2 && accept(i, j) {
-                        v.push((j as u32, d, r2.sqrt()));
+            .map(|(c, chunk)| {
+                let base = c * CHUNK_POINTS;
+                let guess = chunk.len() * 32;
+                let mut out = Pairs {
+                    offsets: Vec::with_capacity(chunk.len()),
+                    j: Vec::with_capacity(guess),
+                    rij: Vec::with_capacity(guess),
+                    r: Vec::with_capacity(guess),
+                    w: Vec::with_capacity(guess),
+                    gw: Vec::with_capacity(guess),
+                };
+                let mut list: Vec<(u32, Vector, Real)> = Vec::with_capacity(64);
+                for (k, x) in chunk.iter().enumerate() {
+                    let i = base + k;
+                    list.clear();
+                    grid.for_each_candidate(x, |j| {
+                        let d = x - positions[j];
+                        let r2 = d.norm_squared();
+                        if r2 < s2 && accept(i, j) {
+                            list.push((j as u32, d, r2.sqrt()));
+                        }
+                    });
+                    list.sort_unstable_by_key(|e| e.0);
+                    // Here `offsets` holds the number of pairs of each point of the chunk.
+                    out.offsets.push(list.len());
+                    for &(j, d, r) in &list {
+                        out.j.push(j);
+                        out.rij.push(d);
+                        out.r.push(r);
+                        out.w.push(kernel.w(r));
+                        out.gw.push(kernel.grad(&d, r));
                     }
-                });
-                v.sort_unstable_by_key(|e| e.0);
-                v
+                }
+                out
             })
             .collect();
-        let mut offsets = Vec::with_capacity(points.len() + 1);
-        offsets.push(0);
-        for l in &lists {
-            offsets.push(offsets.last().copied().unwrap_or(0) + l.len());
-        }
-        let total = offsets.last().copied().unwrap_or(0);
+        let total: usize = chunks.iter().map(|c| c.j.len()).sum();
         let mut out = Pairs {
-            offsets,
+            offsets: Vec::with_capacity(points.len() + 1),
             j: Vec::with_capacity(total),
             rij: Vec::with_capacity(total),
             r: Vec::with_capacity(total),
             w: Vec::with_capacity(total),
             gw: Vec::with_capacity(total),
         };
-        for l in lists {
-            for (j, d, r) in l {
-                out.j.push(j);
-                out.rij.push(d);
-                out.r.push(r);
-                out.w.push(kernel.w(r));
-                out.gw.push(kernel.grad(&d, r));
+        out.offsets.push(0);
+        for c in chunks {
+            for n in c.offsets {
+                let last = out.offsets.last().copied().unwrap_or(0);
+                out.offsets.push(last + n);
             }
+            out.j.extend_from_slice(&c.j);
+            out.rij.extend_from_slice(&c.rij);
+            out.r.extend_from_slice(&c.r);
+            out.w.extend_from_slice(&c.w);
+            out.gw.extend_from_slice(&c.gw);
         }
         out
     }

@@ -84,37 +84,53 @@ pub fn assemble(
             particle_of.push((n_fluid + k) as u32);
         }
     }
-    let rows: Vec<(Vec<(u32, Real)>, Real)> = particle_of
-        .par_iter()
-        .map(|&pi| {
-            let pi = pi as usize;
-            if pi < n_fluid {
-                fluid_row(pi, fluid, &row_of, rho, dt)
-            } else {
-                dummy_row(pi - n_fluid, n_fluid, dummy, &row_of, rho, dt)
+    // Rows are built in chunks, each with one scratch list reused from row to row; the chunks
+    // are concatenated in order.
+    let chunks: Vec<Result<RowChunk, String>> = particle_of
+        .par_chunks(ROW_CHUNK)
+        .map(|rows| {
+            let mut chunk = RowChunk::default();
+            let mut entries = Vec::with_capacity(64);
+            for &pi in rows {
+                entries.clear();
+                let p = pi as usize;
+                let b = if p < n_fluid {
+                    fluid_row(p, fluid, &row_of, rho, dt, &mut entries)
+                } else {
+                    dummy_row(p - n_fluid, n_fluid, dummy, &row_of, rho, dt, &mut entries)
+                };
+                if !b.is_finite() || entries.iter().any(|e| !e.1.is_finite()) {
+                    return Err(format!(
+                        "non-finite coefficient in the row of particle {pi}"
+                    ));
+                }
+                chunk.lengths.push(entries.len());
+                chunk.indices.extend(entries.iter().map(|e| e.0 as usize));
+                chunk.data.extend(entries.iter().map(|e| e.1));
+                chunk.rhs.push(b);
             }
+            Ok(chunk)
         })
         .collect();
     let nu = particle_of.len();
     let mut indptr = Vec::with_capacity(nu + 1);
     indptr.push(0usize);
-    let nnz: usize = rows.iter().map(|r| r.0.len()).sum();
+    let mut nnz = 0;
+    for c in &chunks {
+        nnz += c.as_ref().map_or(0, |c| c.data.len());
+    }
     let mut indices = Vec::with_capacity(nnz);
     let mut data = Vec::with_capacity(nnz);
     let mut rhs = Vec::with_capacity(nu);
-    for (r, (entries, b)) in rows.into_iter().enumerate() {
-        if !b.is_finite() || entries.iter().any(|e| !e.1.is_finite()) {
-            return Err(format!(
-                "non-finite coefficient in the row of particle {}",
-                particle_of[r]
-            ));
+    for c in chunks {
+        let c = c?;
+        for l in c.lengths {
+            let last = indptr.last().copied().unwrap_or(0);
+            indptr.push(last + l);
         }
-        for (c, v) in entries {
-            indices.push(c as usize);
-            data.push(v);
-        }
-        indptr.push(indices.len());
-        rhs.push(b);
+        indices.extend_from_slice(&c.indices);
+        data.extend_from_slice(&c.data);
+        rhs.extend_from_slice(&c.rhs);
     }
     let matrix = CsrMatrix::try_new((nu, nu), indptr, indices, data)
         .map_err(|e| format!("invalid PPE pattern: {}", e.3))?;
@@ -126,31 +142,46 @@ pub fn assemble(
     })
 }
 
-/// Sorts entries by column and adds duplicates.
-fn compress(mut e: Vec<(u32, Real)>) -> Vec<(u32, Real)> {
+/// Rows per parallel task of [`assemble`].
+const ROW_CHUNK: usize = 256;
+
+/// The rows of one parallel task of [`assemble`].
+#[derive(Default)]
+struct RowChunk {
+    lengths: Vec<usize>,
+    indices: Vec<usize>,
+    data: Vec<Real>,
+    rhs: Vec<Real>,
+}
+
+/// Sorts entries by column and adds duplicates, in place.
+fn compress(e: &mut Vec<(u32, Real)>) {
     e.sort_unstable_by_key(|x| x.0);
-    let mut out: Vec<(u32, Real)> = Vec::with_capacity(e.len());
-    for (c, v) in e {
-        match out.last_mut() {
-            Some(last) if last.0 == c => last.1 += v,
-            _ => out.push((c, v)),
+    let mut n = 0;
+    for k in 0..e.len() {
+        if n > 0 && e[n - 1].0 == e[k].0 {
+            e[n - 1].1 += e[k].1;
+        } else {
+            e[n] = e[k];
+            n += 1;
         }
     }
-    out
+    e.truncate(n);
 }
 
 /// Fluid row (Eq. 16-18), written with a positive diagonal and divided by it:
 /// `sum_j a_ij (p_i - p_j) = -(rho/dt) div v*_i - gamma rho (1 - C_i/C_ref) / dt^2`,
 /// `a_ij = -2 V (r_ij . L_i grad W_ij) / (r_ij^2 + eta^2) > 0`.
+/// The row's entries are written to `entries` (empty on entry); returns the right-hand side.
 fn fluid_row(
     i: usize,
     f: &FluidRowInputs,
     row_of: &[u32],
     rho: Real,
     dt: Real,
-) -> (Vec<(u32, Real)>, Real) {
+    entries: &mut Vec<(u32, Real)>,
+) -> Real {
     let l = &f.correction[i];
-    let mut entries = Vec::with_capacity(f.pairs.range(i).len() + 1);
     let mut diag = 0.0;
     for k in f.pairs.range(i) {
         let j = f.pairs.j[k] as usize;
@@ -164,18 +195,21 @@ fn fluid_row(
     let b = -(rho / dt) * f.div_v[i] - f.gamma * rho * f.volume_error[i] / (dt * dt);
     if !(diag > 0.0) {
         // No neighbour at all (cannot happen for a non-surface particle): hold p = 0.
-        return (vec![(row_of[i], 1.0)], 0.0);
+        entries.clear();
+        entries.push((row_of[i], 1.0));
+        return 0.0;
     }
     entries.push((row_of[i], diag));
     let inv = 1.0 / diag;
-    let entries = compress(entries)
-        .into_iter()
-        .map(|(c, v)| (c, v * inv))
-        .collect();
-    (entries, b * inv)
+    compress(entries);
+    for e in entries.iter_mut() {
+        e.1 *= inv;
+    }
+    b * inv
 }
 
-/// Dummy row (Eq. 19-21): `p_d - sum_j w_mj p_j = -rho d_dm (v*_e - v_w) . n / dt`.
+/// Dummy row (Eq. 19-21): `p_d - sum_j w_mj p_j = -rho d_dm (v*_e - v_w) . n / dt`, written to
+/// `entries` (empty on entry); returns the right-hand side.
 fn dummy_row(
     k: usize,
     n_fluid: usize,
@@ -183,10 +217,10 @@ fn dummy_row(
     row_of: &[u32],
     rho: Real,
     dt: Real,
-) -> (Vec<(u32, Real)>, Real) {
+    entries: &mut Vec<(u32, Real)>,
+) -> Real {
     let b = d.boundary;
     let me = n_fluid + k;
-    let mut entries = Vec::with_capacity(d.pairs.range(k).len() + 1);
     entries.push((row_of[me], 1.0));
     for p in d.pairs.range(k) {
         let j = d.pairs.j[p] as usize;
@@ -195,6 +229,6 @@ fn dummy_row(
         }
     }
     let ve = d.edge_velocity[b.edge_of[k]];
-    let rhs = -rho * b.mirror_distance[k] * (ve - b.wall_velocity(k)).dot(&b.normal[k]) / dt;
-    (compress(entries), rhs)
+    compress(entries);
+    -rho * b.mirror_distance[k] * (ve - b.wall_velocity(k)).dot(&b.normal[k]) / dt
 }
