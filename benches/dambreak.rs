@@ -1,10 +1,12 @@
 //! Cost of the time step on the Lobovsky et al. (2014) dam break.
 //!
 //! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]
-//! [--precond ilu0|amg|jacobi]` prints one table
+//! [--precond ilu0|amg|jacobi] [--steps N]` prints one table
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
 //! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
-//! table of the time per stage of the step (`Solver::stage_times`).
+//! table of the time per stage of the step (`Solver::stage_times`), and the peak resident set
+//! (VmHWM of /proc/self/status, Linux) per particle. `--steps N` stops after N steps (for the
+//! finest resolutions of a scaling study).
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::params::PpePreconditioner;
@@ -25,6 +27,9 @@ fn main() {
     let t_end: f64 = arg(&args, "--t-end")
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.2);
+    let max_steps: usize = arg(&args, "--steps")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(usize::MAX);
     if let Some(n) = arg(&args, "--threads").and_then(|s| s.parse::<usize>().ok()) {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -50,7 +55,7 @@ fn main() {
     let mut iterations = Vec::new();
     let start = Instant::now();
     let mut failure = None;
-    while solver.time() < t_end {
+    while solver.time() < t_end && times.len() < max_steps {
         let t0 = Instant::now();
         match solver.step() {
             Ok(r) => {
@@ -109,7 +114,24 @@ fn main() {
         1e3 * total / steps,
         1e9 * total / steps / particles
     );
+    if let Some(kib) = peak_rss_kib() {
+        println!();
+        println!(
+            "peak resident set {:.1} MiB: {:.0} bytes per particle (fluid and dummies)",
+            kib as f64 / 1024.0,
+            1024.0 * kib as f64 / particles
+        );
+    }
     if let Some(e) = failure {
         println!("stopped early: {e}");
     }
+}
+
+/// Peak resident set size of this process in KiB (`VmHWM`), where /proc is available.
+fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }

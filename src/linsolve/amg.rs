@@ -38,6 +38,7 @@
 use rayon::prelude::*;
 
 use super::csr::{with_csr, CsrRef};
+use super::vecops::norm2;
 use super::{CsrMatrix, SolveError};
 
 /// Largest number of levels of the hierarchy, the finest included.
@@ -67,7 +68,12 @@ impl Csr {
             nrows: a.nrows,
             ncols: a.ncols,
             indptr: a.indptr.to_vec(),
-            indices: a.indices.iter().map(|&c| c as u32).collect(),
+            indices: a
+                .indices
+                .par_iter()
+                .with_min_len(4096)
+                .map(|&c| c as u32)
+                .collect(),
             values: a.data.to_vec(),
         }
     }
@@ -158,69 +164,97 @@ impl Csr {
     /// `A B` by Gustavson's row-by-row algorithm; the columns of a row come in the order they
     /// are first reached, and each entry is summed in a fixed order.
     fn matmul(&self, b: &Csr) -> Csr {
-        let ncols = b.ncols;
-        let row_block = |first: usize, last: usize, marker: &mut Vec<usize>| {
-            marker.resize(ncols, usize::MAX);
-            let mut lens = Vec::with_capacity(last - first);
-            // Room for the product's usual fill without regrowing.
-            let guess = 2 * (self.indptr[last] - self.indptr[first]);
-            let mut idx: Vec<u32> = Vec::with_capacity(guess);
-            let mut val: Vec<f64> = Vec::with_capacity(guess);
-            for i in first..last {
-                let start = idx.len();
-                let (ac, av) = self.row(i);
-                for (&k, &aik) in ac.iter().zip(av) {
-                    let (bc, bv) = b.row(k as usize);
-                    for (&j, &bkj) in bc.iter().zip(bv) {
-                        let m = marker[j as usize];
-                        if m == usize::MAX {
-                            marker[j as usize] = idx.len();
-                            idx.push(j);
-                            val.push(aik * bkj);
-                        } else {
-                            val[m] += aik * bkj;
-                        }
-                    }
+        build_rows(self.nrows, b.ncols, |i, acc| {
+            let (ac, av) = self.row(i);
+            for (&k, &aik) in ac.iter().zip(av) {
+                let (bc, bv) = b.row(k as usize);
+                for (&j, &bkj) in bc.iter().zip(bv) {
+                    acc.add(j, aik * bkj);
                 }
-                // Reset the markers of this row (they point into this block's storage).
-                for &j in &idx[start..] {
-                    marker[j as usize] = usize::MAX;
-                }
-                lens.push(idx.len() - start);
             }
-            (lens, idx, val)
-        };
-        let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = if self.nrows < PAR_ROWS {
-            let mut marker = Vec::new();
-            vec![row_block(0, self.nrows, &mut marker)]
-        } else {
-            let starts: Vec<usize> = (0..self.nrows).step_by(CHUNK_ROWS).collect();
-            starts
-                .par_iter()
-                .map_init(Vec::new, |marker, &s| {
-                    row_block(s, (s + CHUNK_ROWS).min(self.nrows), marker)
-                })
-                .collect()
-        };
-        let nnz: usize = blocks.iter().map(|b| b.1.len()).sum();
-        let mut out = Csr {
-            nrows: self.nrows,
-            ncols,
-            indptr: Vec::with_capacity(self.nrows + 1),
-            indices: Vec::with_capacity(nnz),
-            values: Vec::with_capacity(nnz),
-        };
-        out.indptr.push(0);
-        for (lens, idx, val) in blocks {
-            for l in lens {
-                let last = *out.indptr.last().unwrap_or(&0);
-                out.indptr.push(last + l);
-            }
-            out.indices.extend_from_slice(&idx);
-            out.values.extend_from_slice(&val);
-        }
-        out
+        })
     }
+}
+
+/// Sums the entries of one row being built: `marker[j]` is the position of column `j` in the
+/// block's storage while the row is open, `usize::MAX` otherwise.
+struct RowAccumulator<'a> {
+    marker: &'a mut [usize],
+    indices: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl RowAccumulator<'_> {
+    #[inline]
+    fn add(&mut self, j: u32, v: f64) {
+        let m = self.marker[j as usize];
+        if m == usize::MAX {
+            self.marker[j as usize] = self.indices.len();
+            self.indices.push(j);
+            self.values.push(v);
+        } else {
+            self.values[m] += v;
+        }
+    }
+}
+
+/// Builds an `nrows x ncols` matrix row by row, `row(i, acc)` adding the entries of row `i`
+/// (duplicates summed, columns in the order first added). Blocks of rows are built in parallel
+/// for large matrices and concatenated in order, so the result does not depend on the thread
+/// count.
+fn build_rows(
+    nrows: usize,
+    ncols: usize,
+    row: impl Fn(usize, &mut RowAccumulator<'_>) + Sync,
+) -> Csr {
+    let block = |first: usize, last: usize, marker: &mut Vec<usize>| {
+        marker.resize(ncols, usize::MAX);
+        let mut lens = Vec::with_capacity(last - first);
+        let mut acc = RowAccumulator {
+            marker: marker.as_mut_slice(),
+            indices: Vec::with_capacity(16 * (last - first)),
+            values: Vec::with_capacity(16 * (last - first)),
+        };
+        for i in first..last {
+            let start = acc.indices.len();
+            row(i, &mut acc);
+            for &j in &acc.indices[start..] {
+                acc.marker[j as usize] = usize::MAX;
+            }
+            lens.push(acc.indices.len() - start);
+        }
+        (lens, acc.indices, acc.values)
+    };
+    let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = if nrows < PAR_ROWS {
+        let mut marker = Vec::new();
+        vec![block(0, nrows, &mut marker)]
+    } else {
+        let starts: Vec<usize> = (0..nrows).step_by(CHUNK_ROWS).collect();
+        starts
+            .par_iter()
+            .map_init(Vec::new, |marker, &s| {
+                block(s, (s + CHUNK_ROWS).min(nrows), marker)
+            })
+            .collect()
+    };
+    let nnz: usize = blocks.iter().map(|b| b.1.len()).sum();
+    let mut out = Csr {
+        nrows,
+        ncols,
+        indptr: Vec::with_capacity(nrows + 1),
+        indices: Vec::with_capacity(nnz),
+        values: Vec::with_capacity(nnz),
+    };
+    out.indptr.push(0);
+    for (lens, idx, val) in blocks {
+        for l in lens {
+            let last = *out.indptr.last().unwrap_or(&0);
+            out.indptr.push(last + l);
+        }
+        out.indices.extend_from_slice(&idx);
+        out.values.extend_from_slice(&val);
+    }
+    out
 }
 
 /// One level of the hierarchy.
@@ -512,9 +546,7 @@ fn jacobi_sweep(level: &Level, x: &mut [f64], b: &[f64], t: &mut [f64]) {
 /// Inverse diagonal and an estimate of the spectral radius of `D^-1 A`: power iteration,
 /// capped by the Gershgorin bound.
 fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
-    let mut inv = Vec::with_capacity(a.nrows);
-    let mut bound = 0.0f64;
-    for i in 0..a.nrows {
+    let row = |i: usize| -> Result<(f64, f64), SolveError> {
         let (cols, vals) = a.row(i);
         let mut d = 0.0;
         let mut found = false;
@@ -537,13 +569,29 @@ fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
                 }
             )));
         }
+        Ok((di, abs_sum / d.abs()))
+    };
+    let rows: Vec<Result<(f64, f64), SolveError>> = if a.nrows < PAR_ROWS {
+        (0..a.nrows).map(row).collect()
+    } else {
+        (0..a.nrows)
+            .into_par_iter()
+            .with_min_len(CHUNK_ROWS)
+            .map(row)
+            .collect()
+    };
+    let mut inv = Vec::with_capacity(a.nrows);
+    let mut bound = 0.0f64;
+    for r in rows {
+        let (di, ratio) = r?;
         inv.push(di);
-        bound = bound.max(abs_sum / d.abs());
+        bound = bound.max(ratio);
     }
     if !(bound.is_finite() && bound > 0.0) {
         bound = 1.0;
     }
-    Ok((inv.clone(), power_estimate(a, &inv, bound)))
+    let rho = power_estimate(a, &inv, bound);
+    Ok((inv, rho))
 }
 
 /// Estimate of the spectral radius of `D^-1 A` by power iteration, at most `bound`.
@@ -558,16 +606,17 @@ fn power_estimate(a: &Csr, inv_diag: &[f64], bound: f64) -> f64 {
     let mut y = vec![0.0; n];
     let mut est = bound;
     for _ in 0..POWER_ITERATIONS {
-        let nx = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let nx = norm2(&x);
         if nx == 0.0 {
             return bound;
         }
         a.mul_vec(&x, &mut y);
-        for (yi, d) in y.iter_mut().zip(inv_diag) {
-            *yi *= d;
-        }
-        let ny = y.iter().map(|v| v * v).sum::<f64>().sqrt();
-        est = ny / nx;
+        par_rows(&mut y, |o, yc| {
+            for (k, yi) in yc.iter_mut().enumerate() {
+                *yi *= inv_diag[o + k];
+            }
+        });
+        est = norm2(&y) / nx;
         std::mem::swap(&mut x, &mut y);
     }
     (POWER_SAFETY * est).min(bound)
@@ -650,24 +699,12 @@ fn aggregate(a: &Csr, theta: f64) -> (Vec<u32>, usize) {
 /// the filtered matrix: the strong connections of `A` (threshold `theta`), the weak ones added
 /// to the diagonal so that the row sums, and with them the smoothing of the constant, are kept.
 fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usize) -> Csr {
-    let n = a.nrows;
     let diag = abs_diagonal(a);
-    let mut out = Csr {
-        nrows: n,
-        ncols: n_agg,
-        indptr: Vec::with_capacity(n + 1),
-        indices: Vec::with_capacity(4 * n),
-        values: Vec::with_capacity(4 * n),
-    };
-    out.indptr.push(0);
-    let mut marker = vec![usize::MAX; n_agg];
-    let filter = std::env::var("AMG_NOFILTER").is_err();
-    for i in 0..n {
-        let start = out.indices.len();
+    build_rows(a.nrows, n_agg, |i, acc| {
         let (cols, vals) = a.row(i);
         let is_strong = |c: u32, v: f64| {
             let j = c as usize;
-            j != i && (!filter || v.abs() >= theta * (diag[i] * diag[j]).sqrt())
+            j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt()
         };
         let mut d = 0.0;
         for (&c, &v) in cols.iter().zip(vals) {
@@ -680,28 +717,13 @@ fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usi
         } else {
             0.0
         };
-        let mut add = |g: u32, v: f64, out: &mut Csr| {
-            let m = marker[g as usize];
-            if m == usize::MAX {
-                marker[g as usize] = out.indices.len();
-                out.indices.push(g);
-                out.values.push(v);
-            } else {
-                out.values[m] += v;
-            }
-        };
-        add(agg[i], 1.0 - s * d, &mut out);
+        acc.add(agg[i], 1.0 - s * d);
         for (&c, &v) in cols.iter().zip(vals) {
             if is_strong(c, v) {
-                add(agg[c as usize], -s * v, &mut out);
+                acc.add(agg[c as usize], -s * v);
             }
         }
-        for &g in &out.indices[start..] {
-            marker[g as usize] = usize::MAX;
-        }
-        out.indptr.push(out.indices.len());
-    }
-    out
+    })
 }
 
 /// `|a_ii|` of every row (0 for a missing diagonal).
