@@ -104,7 +104,9 @@ pub struct Parameters {
     pub ppe_tolerance: Real,
     /// Iteration limit of the PPE solve. Default 2000.
     pub ppe_max_iterations: usize,
-    /// Preconditioner of the PPE solve. Default ILU(0).
+    /// Preconditioner of the PPE solve. Default AMG: its iterations stay nearly flat as the
+    /// particle count grows; ILU(0) is cheaper to set up and wins on small, nearly steady systems
+    /// (still water), where a warm start leaves a few iterations.
     pub ppe_preconditioner: PpePreconditioner,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
     pub reorder_interval: usize,
@@ -175,7 +177,7 @@ impl Default for Parameters {
             volume_error_limit: 0.002,
             ppe_tolerance: 1e-8,
             ppe_max_iterations: 2000,
-            ppe_preconditioner: PpePreconditioner::Ilu0,
+            ppe_preconditioner: PpePreconditioner::Amg,
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
