@@ -29,6 +29,7 @@ pub mod solver;
 pub mod timestep;
 pub mod timing;
 pub mod validation;
+pub mod waves;
 
 pub use geometry::{FluidRegion, Geometry, Wall, WallCondition, WallMotion};
 pub use math::{Real, Vector};

@@ -432,15 +432,86 @@ pub enum CaseMotion {
         #[serde(default)]
         ramp: Real,
     },
+    /// A piston wave maker for regular waves by linear theory (paper Eq. 24-26, the stroke from
+    /// Dean & Dalrymple's transfer function, see [`crate::waves`]): the wall moves along
+    /// `direction` with `r(t) 0.5 S omega sin(omega t)`, `r` rising as `(1 - cos(pi t / ramp)) / 2`
+    /// over `ramp` s. Exactly one of `wavelength` and `period` is given; gravity is
+    /// [`crate::waves::G`].
+    Piston {
+        /// Wall id.
+        wall: u32,
+        /// Target wave height `H` in m.
+        wave_height: Real,
+        /// Still-water depth at the paddle in m.
+        depth: Real,
+        /// Wavelength in m.
+        #[serde(default)]
+        wavelength: Option<Real>,
+        /// Period in s.
+        #[serde(default)]
+        period: Option<Real>,
+        /// Ramp-up time in s. Default 0 (none).
+        #[serde(default)]
+        ramp: Real,
+        /// Direction of the stroke (normalised). Default `[1, 0]`.
+        #[serde(default = "default_direction")]
+        direction: [Real; 2],
+    },
+    /// A paddle following a position record `x(t)` along `direction`: velocity the slope of the
+    /// piecewise-linear interpolant, at rest before the first and after the last sample (for
+    /// irregular or measured motions).
+    Paddle {
+        /// Wall id.
+        wall: u32,
+        /// Times in s, increasing.
+        t: Vec<Real>,
+        /// Paddle positions in m, one per time (relative to any fixed origin).
+        x: Vec<Real>,
+        /// Direction of the stroke (normalised). Default `[1, 0]`.
+        #[serde(default = "default_direction")]
+        direction: [Real; 2],
+    },
+}
+
+fn default_direction() -> [Real; 2] {
+    [1.0, 0.0]
 }
 
 impl CaseMotion {
+    /// The wave maker of a `piston` motion (`None` for the other kinds).
+    ///
+    /// # Errors
+    ///
+    /// A message when its inputs are invalid (as validation reports them).
+    pub fn piston(&self) -> Result<Option<crate::waves::PistonWaveMaker>, String> {
+        use crate::waves::{PistonWaveMaker, G};
+        let CaseMotion::Piston {
+            wave_height,
+            depth,
+            wavelength,
+            period,
+            ramp,
+            ..
+        } = self
+        else {
+            return Ok(None);
+        };
+        let m = match (wavelength, period) {
+            (Some(l), None) => PistonWaveMaker::from_wavelength(*wave_height, *l, *depth, *ramp, G),
+            (None, Some(t)) => PistonWaveMaker::from_period(*wave_height, *t, *depth, *ramp, G),
+            _ => return Err("give exactly one of `wavelength` and `period`".to_string()),
+        };
+        m.map(Some).map_err(|e| e.to_string())
+    }
+
     /// The wall id it moves.
     pub fn wall(&self) -> u32 {
         match self {
             CaseMotion::Constant { wall, .. }
             | CaseMotion::Table { wall, .. }
-            | CaseMotion::Sine { wall, .. } => *wall,
+            | CaseMotion::Sine { wall, .. }
+            | CaseMotion::Piston { wall, .. }
+            | CaseMotion::Paddle { wall, .. } => *wall,
         }
     }
 
@@ -489,7 +560,31 @@ impl CaseMotion {
                 };
                 v(amplitude) * (dr * arg.sin() + r * w * arg.cos())
             }
+            CaseMotion::Piston { direction, .. } => match self.piston() {
+                Ok(Some(m)) => unit(direction) * m.velocity(t),
+                _ => Vector::zeros(),
+            },
+            CaseMotion::Paddle {
+                t: times,
+                x,
+                direction,
+                ..
+            } => match crate::waves::PaddleSeries::new(times.clone(), x.clone()) {
+                Ok(p) => unit(direction) * p.velocity(t),
+                Err(_) => Vector::zeros(),
+            },
         }
+    }
+}
+
+/// `d` normalised (zero for a zero vector).
+fn unit(d: &[Real; 2]) -> Vector {
+    let v = Vector::new(d[0], d[1]);
+    let n = v.norm();
+    if n > 0.0 {
+        v / n
+    } else {
+        Vector::zeros()
     }
 }
 
@@ -947,6 +1042,24 @@ impl Case {
                     }
                     if !(ramp.is_finite() && *ramp >= 0.0) {
                         return err(key("ramp"), "must be finite and >= 0");
+                    }
+                }
+                CaseMotion::Piston { direction, .. } => {
+                    if !finite2(direction) || unit(direction) == Vector::zeros() {
+                        return err(key("direction"), "must be finite and non-zero");
+                    }
+                    if let Err(e) = m.piston() {
+                        return err(key("wave_height"), &e);
+                    }
+                }
+                CaseMotion::Paddle {
+                    t, x, direction, ..
+                } => {
+                    if !finite2(direction) || unit(direction) == Vector::zeros() {
+                        return err(key("direction"), "must be finite and non-zero");
+                    }
+                    if let Err(e) = crate::waves::PaddleSeries::new(t.clone(), x.clone()) {
+                        return err(key("x"), &e.to_string());
                     }
                 }
             }

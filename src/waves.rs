@@ -1,0 +1,278 @@
+//! Linear wave-maker theory for a piston paddle (paper section 4.2, Eq. 24-26).
+//!
+//! - Dispersion relation (Eq. 26): `omega^2 = g k tanh(k d)`.
+//! - Piston transfer function (Dean & Dalrymple 1991, section 6.2):
+//!   `H / S = 2 (cosh 2kd - 1) / (sinh 2kd + 2kd)`, so the stroke for a wave height `H` is
+//!   `S = H (sinh 2kd + 2kd) / (2 (cosh 2kd - 1))`. The paper's Eq. 25 prints the denominator as
+//!   `2 cosh(2kd) - 1`, a misplaced bracket: with it, the first wave train of the paper
+//!   (d = 0.5 m, L = 1.5 m, H = 0.05 m) would get a stroke of 0.0286 m instead of 0.0290 m, the
+//!   second (L = 3 m, H = 0.1 m) 0.0841 m instead of 0.0976 m.
+//! - Paddle velocity (Eq. 24): `v = 0.5 S omega sin(omega t)`, here multiplied by a ramp `r(t)`
+//!   rising smoothly from 0 to 1 so that the paddle starts without a jolt.
+
+use crate::math::Real;
+
+/// Standard gravity used by the wave-maker helpers when none is given, m/s².
+pub const G: Real = 9.81;
+
+/// Why a wave-maker input is refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct WaveError(pub String);
+
+fn positive(name: &str, v: Real) -> Result<(), WaveError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(WaveError(format!("{name} must be finite and > 0, got {v}")))
+    }
+}
+
+/// Angular frequency `omega = sqrt(g k tanh(k d))` of waves of wave number `k` (1/m) in water of
+/// depth `d` (m) under gravity `g`.
+pub fn angular_frequency(k: Real, depth: Real, g: Real) -> Real {
+    (g * k * (k * depth).tanh()).sqrt()
+}
+
+/// Wave number `k` (1/m) of waves of the given period (s) in water of depth `d` (m): the root
+/// of the dispersion relation, by Newton's method from the deep-water value (to machine
+/// precision; the relation is monotone in `k`, so the root is unique).
+///
+/// # Errors
+///
+/// When the period, depth or gravity is not finite and positive.
+pub fn wave_number(period: Real, depth: Real, g: Real) -> Result<Real, WaveError> {
+    positive("period", period)?;
+    positive("depth", depth)?;
+    positive("gravity", g)?;
+    let omega = 2.0 * std::f64::consts::PI / period;
+    // f(k) = g k tanh(k d) - omega^2, increasing for k > 0. Start above the root: the
+    // deep-water k0 = omega^2 / g is a lower bound and the shallow-water omega / sqrt(g d) too;
+    // their maximum times a small factor converges monotonically from above.
+    let k0 = omega * omega / g;
+    let mut k = (k0.max(omega / (g * depth).sqrt())) * 1.5;
+    for _ in 0..100 {
+        let t = (k * depth).tanh();
+        let f = g * k * t - omega * omega;
+        let df = g * t + g * k * depth * (1.0 - t * t);
+        let next = k - f / df;
+        if (next - k).abs() <= 1e-15 * k {
+            return Ok(next);
+        }
+        k = next;
+    }
+    Ok(k)
+}
+
+/// Piston stroke `S` (m, the full travel) that makes waves of height `height` (m) with wave
+/// number `k` (1/m) in water of depth `d` (m): the Dean & Dalrymple transfer function.
+pub fn piston_stroke(height: Real, k: Real, depth: Real) -> Real {
+    let x = 2.0 * k * depth;
+    height * (x.sinh() + x) / (2.0 * (x.cosh() - 1.0))
+}
+
+/// A piston wave maker driven by linear theory for regular waves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PistonWaveMaker {
+    /// Target wave height `H` in m.
+    pub height: Real,
+    /// Still-water depth `d` at the paddle in m.
+    pub depth: Real,
+    /// Wave number `k` in 1/m.
+    pub k: Real,
+    /// Angular frequency `omega` in rad/s.
+    pub omega: Real,
+    /// Stroke `S` in m.
+    pub stroke: Real,
+    /// Ramp time in s: the motion is multiplied by `r(t) = (1 - cos(pi t / ramp)) / 2` for
+    /// `t < ramp` (0: no ramp).
+    pub ramp: Real,
+}
+
+impl PistonWaveMaker {
+    /// Regular waves of the given height, wavelength (m) and depth.
+    ///
+    /// # Errors
+    ///
+    /// When an input is not finite and positive, or the ramp is negative or not finite.
+    pub fn from_wavelength(
+        height: Real,
+        wavelength: Real,
+        depth: Real,
+        ramp: Real,
+        g: Real,
+    ) -> Result<Self, WaveError> {
+        positive("wavelength", wavelength)?;
+        let k = 2.0 * std::f64::consts::PI / wavelength;
+        Self::build(height, k, depth, ramp, g)
+    }
+
+    /// Regular waves of the given height, period (s) and depth.
+    ///
+    /// # Errors
+    ///
+    /// As [`PistonWaveMaker::from_wavelength`].
+    pub fn from_period(
+        height: Real,
+        period: Real,
+        depth: Real,
+        ramp: Real,
+        g: Real,
+    ) -> Result<Self, WaveError> {
+        let k = wave_number(period, depth, g)?;
+        Self::build(height, k, depth, ramp, g)
+    }
+
+    fn build(height: Real, k: Real, depth: Real, ramp: Real, g: Real) -> Result<Self, WaveError> {
+        positive("wave height", height)?;
+        positive("depth", depth)?;
+        positive("gravity", g)?;
+        if !(ramp.is_finite() && ramp >= 0.0) {
+            return Err(WaveError(format!(
+                "ramp must be finite and >= 0, got {ramp}"
+            )));
+        }
+        Ok(PistonWaveMaker {
+            height,
+            depth,
+            k,
+            omega: angular_frequency(k, depth, g),
+            stroke: piston_stroke(height, k, depth),
+            ramp,
+        })
+    }
+
+    /// Wave period `2 pi / omega` in s.
+    pub fn period(&self) -> Real {
+        2.0 * std::f64::consts::PI / self.omega
+    }
+
+    /// Wavelength `2 pi / k` in m.
+    pub fn wavelength(&self) -> Real {
+        2.0 * std::f64::consts::PI / self.k
+    }
+
+    fn ramp_at(&self, t: Real) -> (Real, Real) {
+        if self.ramp > 0.0 && t < self.ramp {
+            if t <= 0.0 {
+                return (0.0, 0.0);
+            }
+            let a = std::f64::consts::PI / self.ramp;
+            (0.5 * (1.0 - (a * t).cos()), 0.5 * a * (a * t).sin())
+        } else {
+            (1.0, 0.0)
+        }
+    }
+
+    /// Paddle velocity at time `t` (s), m/s: `r(t) 0.5 S omega sin(omega t)` (Eq. 24 with the
+    /// ramp). Zero before `t = 0`.
+    pub fn velocity(&self, t: Real) -> Real {
+        if t <= 0.0 {
+            return 0.0;
+        }
+        let (r, _) = self.ramp_at(t);
+        r * 0.5 * self.stroke * self.omega * (self.omega * t).sin()
+    }
+
+    /// Paddle displacement from its rest position at time `t` (s), m: the integral of
+    /// [`PistonWaveMaker::velocity`] from 0 (by Gauss-Legendre quadrature during the ramp,
+    /// exactly after it: `0.5 S (1 - cos omega t)` shifted by what the ramp left).
+    pub fn displacement(&self, t: Real) -> Real {
+        if t <= 0.0 {
+            return 0.0;
+        }
+        let half = 0.5 * self.stroke;
+        let plain = |a: Real, b: Real| half * ((self.omega * a).cos() - (self.omega * b).cos());
+        let ramp_end = self.ramp.min(t);
+        let mut x = 0.0;
+        if ramp_end > 0.0 {
+            // Integral of r(s) v0(s) over [0, ramp_end]: smooth, 8-point Gauss-Legendre on
+            // sub-intervals of at most an eighth of a period.
+            let pieces = ((ramp_end / (self.period() / 8.0)).ceil() as usize).max(1);
+            let h = ramp_end / pieces as Real;
+            const NODES: [(Real, Real); 4] = [
+                (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+                (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+                (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+                (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+            ];
+            for p in 0..pieces {
+                let mid = (p as Real + 0.5) * h;
+                for (xi, wi) in NODES {
+                    for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
+                        x += 0.5 * h * wi * self.velocity(s);
+                    }
+                }
+            }
+        }
+        if t > ramp_end {
+            x += plain(ramp_end, t);
+        }
+        x
+    }
+}
+
+/// A paddle driven by a measured or designed position record `x(t)`: its velocity is the slope
+/// of the piecewise-linear interpolant (before the first and after the last sample, at rest).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaddleSeries {
+    t: Vec<Real>,
+    x: Vec<Real>,
+}
+
+impl PaddleSeries {
+    /// A record of positions `x` (m) at increasing times `t` (s).
+    ///
+    /// # Errors
+    ///
+    /// Fewer than two samples, lengths that differ, non-finite values or times that do not
+    /// increase strictly.
+    pub fn new(t: Vec<Real>, x: Vec<Real>) -> Result<Self, WaveError> {
+        if t.len() != x.len() {
+            return Err(WaveError(format!(
+                "{} times but {} positions",
+                t.len(),
+                x.len()
+            )));
+        }
+        if t.len() < 2 {
+            return Err(WaveError(
+                "a paddle record needs at least two samples".into(),
+            ));
+        }
+        if let Some(i) = (0..t.len()).find(|&i| !(t[i].is_finite() && x[i].is_finite())) {
+            return Err(WaveError(format!("sample {i} is not finite")));
+        }
+        if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
+            return Err(WaveError(format!(
+                "times must increase: t[{i}] = {} after t[{}] = {}",
+                t[i],
+                i - 1,
+                t[i - 1]
+            )));
+        }
+        Ok(PaddleSeries { t, x })
+    }
+
+    /// Paddle velocity at time `t` (s), m/s.
+    pub fn velocity(&self, t: Real) -> Real {
+        let k = self.t.partition_point(|&ti| ti <= t);
+        if k == 0 || k == self.t.len() {
+            return 0.0;
+        }
+        (self.x[k] - self.x[k - 1]) / (self.t[k] - self.t[k - 1])
+    }
+
+    /// Paddle position at time `t` (s), m (the first sample before it, the last after it).
+    pub fn position(&self, t: Real) -> Real {
+        let k = self.t.partition_point(|&ti| ti <= t);
+        if k == 0 {
+            return self.x[0];
+        }
+        if k == self.t.len() {
+            return self.x[k - 1];
+        }
+        let s = (t - self.t[k - 1]) / (self.t[k] - self.t[k - 1]);
+        self.x[k - 1] * (1.0 - s) + self.x[k] * s
+    }
+}

@@ -1,0 +1,213 @@
+//! Linear wave-maker theory (paper Eq. 24-26) and the paddle motions of case files.
+
+use mdbc_isph::case::Case;
+use mdbc_isph::waves::{
+    angular_frequency, piston_stroke, wave_number, PaddleSeries, PistonWaveMaker, G,
+};
+use mdbc_isph::Solver;
+
+#[test]
+fn paper_wave_trains_by_hand() {
+    // Section 4.2, d = 0.5 m. By hand: k = 2 pi / L, omega = sqrt(g k tanh(k d)), T = 2 pi /
+    // omega; S = H (sinh 2kd + 2kd) / (2 (cosh 2kd - 1)). For L = 1.5 m: k = 4.18879,
+    // tanh(2.0944) = 0.97002, omega = 6.31394, T = 0.99515 s; 2kd = 4.18879,
+    // sinh = 32.9723, cosh = 32.9875, S = 0.05 x 37.1611 / 63.9750 = 0.029044 m.
+    // The issue's figures are T = 0.9951 s, S = 0.0290 m and T = 1.5688 s, S = 0.0976 m.
+    let first = PistonWaveMaker::from_wavelength(0.05, 1.5, 0.5, 0.0, G).unwrap();
+    assert!((first.period() - 0.9951).abs() < 5e-5, "{}", first.period());
+    assert!((first.stroke - 0.0290).abs() < 5e-5, "{}", first.stroke);
+    let second = PistonWaveMaker::from_wavelength(0.1, 3.0, 0.5, 0.0, G).unwrap();
+    assert!(
+        (second.period() - 1.5688).abs() < 5e-5,
+        "{}",
+        second.period()
+    );
+    assert!((second.stroke - 0.0976).abs() < 5e-5, "{}", second.stroke);
+    // The printed Eq. 25 (denominator 2 cosh(2kd) - 1) would give 0.0286 m and 0.0841 m.
+    let x = 2.0 * first.k * 0.5;
+    let printed = 0.05 * (x.sinh() + x) / (2.0 * x.cosh() - 1.0);
+    assert!((printed - 0.0286).abs() < 5e-5 && (first.stroke - printed).abs() > 3e-4);
+}
+
+#[test]
+fn breakwater_wavelengths_by_hand() {
+    // Section 4.3: T = 1.3 s gives L = 1.879 m at d = 0.266 m and 1.965 m at d = 0.300 m (the
+    // paper's figures, three digits). Our roots: 1.8774 and 1.9637 m.
+    for (d, l) in [(0.266, 1.879), (0.300, 1.965)] {
+        let k = wave_number(1.3, d, G).unwrap();
+        let wavelength = 2.0 * std::f64::consts::PI / k;
+        assert!((wavelength - l).abs() < 2.5e-3, "d = {d}: {wavelength}");
+        // The root satisfies the dispersion relation to rounding.
+        let omega = angular_frequency(k, d, G);
+        assert!((omega - 2.0 * std::f64::consts::PI / 1.3).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn dispersion_limits() {
+    // Deep water (k d >> 1): omega^2 = g k, L = g T^2 / (2 pi). Shallow water (k d << 1):
+    // c = sqrt(g d), L = T sqrt(g d).
+    let t = 1.0;
+    let deep = 2.0 * std::f64::consts::PI / wave_number(t, 100.0, G).unwrap();
+    assert!((deep - G * t * t / (2.0 * std::f64::consts::PI)).abs() < 1e-9);
+    let d = 0.01;
+    let shallow = 2.0 * std::f64::consts::PI / wave_number(60.0, d, G).unwrap();
+    assert!(
+        (shallow / (60.0 * (G * d).sqrt()) - 1.0).abs() < 1e-5,
+        "{shallow}"
+    );
+    // Shallow-water transfer function: H / S -> k d.
+    let k = 1e-3;
+    assert!((0.01 / piston_stroke(0.01, k, 1.0) / (k * 1.0) - 1.0).abs() < 1e-5);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(wave_number(bad, 1.0, G).is_err());
+        assert!(wave_number(1.0, bad, G).is_err());
+    }
+}
+
+#[test]
+fn piston_velocity_is_the_derivative_of_its_displacement() {
+    let m = PistonWaveMaker::from_period(0.1, 1.3, 0.3, 2.6, G).unwrap();
+    // Before the ramp ends: central differences of the displacement against the velocity, to
+    // the difference's truncation error (h^2 |x'''| / 6 ~ 1e-9 m/s at h = 1e-4 s).
+    for t in [0.05, 0.4, 1.3, 2.0, 2.59, 2.61, 3.7, 8.0] {
+        let h = 1e-4;
+        let fd = (m.displacement(t + h) - m.displacement(t - h)) / (2.0 * h);
+        assert!(
+            (fd - m.velocity(t)).abs() < 1e-7,
+            "t = {t}: {fd} vs {}",
+            m.velocity(t)
+        );
+    }
+    assert_eq!(m.velocity(0.0), 0.0);
+    assert_eq!(m.displacement(0.0), 0.0);
+    // After the ramp the paddle sweeps its full stroke S in each period.
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..=2000 {
+        let x = m.displacement(5.0 + 1.3 * i as f64 / 2000.0);
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    assert!(
+        (hi - lo - m.stroke).abs() < 1e-6 * m.stroke,
+        "{} vs {}",
+        hi - lo,
+        m.stroke
+    );
+}
+
+#[test]
+fn paddle_series_velocity_is_the_slope() {
+    let p = PaddleSeries::new(vec![0.0, 1.0, 3.0], vec![0.0, 0.2, -0.2]).unwrap();
+    assert_eq!(p.velocity(-1.0), 0.0);
+    assert!((p.velocity(0.5) - 0.2).abs() < 1e-15);
+    assert!((p.velocity(2.0) + 0.2).abs() < 1e-15);
+    assert_eq!(p.velocity(3.5), 0.0);
+    assert!((p.position(2.0) - 0.0).abs() < 1e-15);
+    assert!(PaddleSeries::new(vec![0.0], vec![0.0]).is_err());
+    assert!(PaddleSeries::new(vec![0.0, 0.0], vec![0.0, 1.0]).is_err());
+    assert!(PaddleSeries::new(vec![0.0, 1.0], vec![0.0]).is_err());
+    assert!(PaddleSeries::new(vec![0.0, f64::NAN], vec![0.0, 1.0]).is_err());
+}
+
+const FLUME: &str = r#"
+t_end = 0.5
+[parameters]
+dx = 0.05
+[[walls]]
+id = 1
+points = [[0.0, 0.0], [3.0, 0.0], [3.0, 0.8]]
+fluid_side = "left"
+[[walls]]
+id = 2
+points = [[0.0, 0.8], [0.0, 0.0]]
+fluid_side = "left"
+[[fluid]]
+type = "rectangle"
+min = [0.0, 0.0]
+max = [3.0, 0.5]
+"#;
+
+#[test]
+fn piston_case_moves_the_paddle_as_linear_theory_says() {
+    let text = format!(
+        "{FLUME}[[motions]]\ntype = \"piston\"\nwall = 2\nwave_height = 0.05\nwavelength = 1.5\n\
+         depth = 0.5\nramp = 1.0\n"
+    );
+    let case = Case::parse(&text, "flume.toml").unwrap();
+    let maker = case.motions[0].piston().unwrap().unwrap();
+    assert!((maker.stroke - 0.0290).abs() < 5e-5);
+    let mut solver = Solver::new(case.parameters().unwrap(), &case.geometry()).unwrap();
+    let nf = solver.particles().n_fluid;
+    let b = solver.boundary();
+    let paddle: Vec<usize> = (0..solver.particles().n_dummy())
+        .filter(|&d| b.walls[b.wall_of[d]].id == 2)
+        .collect();
+    assert!(!paddle.is_empty());
+    let start: Vec<f64> = paddle
+        .iter()
+        .map(|&d| solver.particles().position[nf + d].x)
+        .collect();
+    let x0 = start[0];
+    while solver.time() < 0.5 {
+        let v = case.motions[0].velocity(solver.time());
+        solver.set_wall_velocity(2, v).unwrap();
+        solver.step().unwrap();
+    }
+    // The wall moves with the velocity at the start of each step (explicit Euler on a smooth
+    // motion): its displacement matches the exact integral to O(dt) of the total, here below
+    // 2 % of it (dt ~ 1e-3 s, the motion accelerating over the 1 s ramp).
+    let moved = solver.particles().position[nf + paddle[0]].x - x0;
+    let exact = maker.displacement(solver.time());
+    assert!(exact > 1e-4, "{exact}");
+    assert!(
+        (moved - exact).abs() < 0.02 * exact,
+        "moved {moved}, theory {exact}"
+    );
+    // Every dummy of the paddle moved by the same amount (a rigid wall).
+    for (&d, x_start) in paddle.iter().zip(&start) {
+        let x = solver.particles().position[nf + d].x;
+        assert!(
+            (x - x_start - moved).abs() < 1e-12,
+            "paddle dummy {d} at {x}"
+        );
+    }
+}
+
+#[test]
+fn bad_piston_and_paddle_inputs_name_the_key() {
+    let cases = [
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = 0.05\ndepth = 0.5\n",
+            "motions.0.wave_height",
+            "exactly one",
+        ),
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = 0.05\ndepth = 0.5\nwavelength = 1.5\nperiod = 1.0\n",
+            "motions.0.wave_height",
+            "exactly one",
+        ),
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = -0.05\ndepth = 0.5\nwavelength = 1.5\n",
+            "motions.0.wave_height",
+            "wave height",
+        ),
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = 0.05\ndepth = 0.5\nperiod = 1.0\ndirection = [0.0, 0.0]\n",
+            "motions.0.direction",
+            "non-zero",
+        ),
+        (
+            "type = \"paddle\"\nwall = 2\nt = [0.0, 1.0, 1.0]\nx = [0.0, 0.1, 0.2]\n",
+            "motions.0.x",
+            "increase",
+        ),
+    ];
+    for (motion, key, words) in cases {
+        let text = format!("{FLUME}[[motions]]\n{motion}");
+        let e = Case::parse(&text, "bad.toml").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains(words), "{motion}: {msg}");
+        assert_eq!(e.key.as_deref(), Some(key), "{motion}: {msg}");
+    }
+}
