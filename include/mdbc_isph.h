@@ -400,6 +400,22 @@ typedef struct MdbcParams {
    * (0, 1]. Default 0.65.
    */
   double collision_distance;
+  /**
+   * Damping zone (paper Eq. 27) from this x (m)... Default 0 (with `damping_zone_end` 0: off).
+   */
+  double damping_zone_start;
+  /**
+   * ...to this x (m), where the fluid's velocity is zeroed. Equal ends: no damping. Default 0.
+   */
+  double damping_zone_end;
+  /**
+   * `alpha` of Eq. 27, 1/m (> 0). Default 2.
+   */
+  double damping_alpha;
+  /**
+   * Time over which the velocity is multiplied by Eq. 27's `f` once, s (> 0). Default 1e-4.
+   */
+  double damping_reference_dt;
 } MdbcParams;
 
 /**

@@ -138,6 +138,33 @@ pub struct Parameters {
     /// before this field existed load with 0.5, the value they ran with.
     #[serde(default = "collision_distance_before_it_was_a_parameter")]
     pub collision_distance: Real,
+    /// Damping zone (paper Eq. 27), in m: between `damping_zone_start` and `damping_zone_end`
+    /// (either order) the fluid's velocity is multiplied in each step by
+    /// `f^(dt / damping_reference_dt)`, `f = 1 - exp(-damping_alpha |x - damping_zone_end|)`, so
+    /// it is stopped at `damping_zone_end` and left almost alone at the zone's start. The
+    /// exponent makes the damping a rate: the same over a given time whatever the time step
+    /// (the paper applies `f` once per step of 1e-4 s). Equal ends (the default, 0 and 0) switch
+    /// it off.
+    #[serde(default)]
+    pub damping_zone_start: Real,
+    /// Far end of the damping zone (where the velocity is zeroed), x in m. Default 0.
+    #[serde(default)]
+    pub damping_zone_end: Real,
+    /// `alpha` of Eq. 27 in 1/m (> 0). Default 2, the paper's.
+    #[serde(default = "default_damping_alpha")]
+    pub damping_alpha: Real,
+    /// Time over which the velocity is multiplied by `f` once, in s (> 0). Default 1e-4, the
+    /// paper's time step.
+    #[serde(default = "default_damping_reference_dt")]
+    pub damping_reference_dt: Real,
+}
+
+fn default_damping_alpha() -> Real {
+    2.0
+}
+
+fn default_damping_reference_dt() -> Real {
+    1e-4
 }
 
 fn collision_distance_before_it_was_a_parameter() -> Real {
@@ -182,6 +209,10 @@ impl Default for Parameters {
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
             collision_distance: 0.65,
+            damping_zone_start: 0.0,
+            damping_zone_end: 0.0,
+            damping_alpha: default_damping_alpha(),
+            damping_reference_dt: default_damping_reference_dt(),
         }
     }
 }
@@ -309,6 +340,28 @@ impl Parameters {
                 "correction_min_eigenvalue",
                 self.correction_min_eigenvalue,
                 "must lie in [0, 1)",
+            ));
+        }
+        for (name, v) in [
+            ("damping_zone_start", self.damping_zone_start),
+            ("damping_zone_end", self.damping_zone_end),
+        ] {
+            if !v.is_finite() {
+                return Err(bad(name, v, "must be finite (m)"));
+            }
+        }
+        if !(self.damping_alpha.is_finite() && self.damping_alpha > 0.0) {
+            return Err(bad(
+                "damping_alpha",
+                self.damping_alpha,
+                "must be finite and > 0 (1/m)",
+            ));
+        }
+        if !(self.damping_reference_dt.is_finite() && self.damping_reference_dt > 0.0) {
+            return Err(bad(
+                "damping_reference_dt",
+                self.damping_reference_dt,
+                "must be finite and > 0 (s)",
             ));
         }
         if !(self.collision_distance.is_finite()

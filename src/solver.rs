@@ -948,6 +948,21 @@ impl Solver {
             }
         }
 
+        // 10d. Damping zone (Eq. 27), as a rate: f^(dt / reference_dt) per step.
+        if prm.damping_zone_start != prm.damping_zone_end {
+            let (a, b) = (prm.damping_zone_start, prm.damping_zone_end);
+            let (lo, hi) = (a.min(b), a.max(b));
+            let exponent = dt / prm.damping_reference_dt;
+            for (r, v) in particles.position[..nf]
+                .iter()
+                .zip(particles.velocity[..nf].iter_mut())
+            {
+                if r.x >= lo && r.x <= hi {
+                    *v *= damping_factor(r.x, b, prm.damping_alpha, exponent);
+                }
+            }
+        }
+
         times.corrector += lap.split();
 
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface.
@@ -1064,4 +1079,12 @@ impl Solver {
         times.other += lap.split();
         Ok((report, v_max, a_max))
     }
+}
+
+/// Velocity factor of the damping zone over one step: `f^exponent`, `f = 1 - exp(-alpha |x -
+/// end|)` (paper Eq. 27), `exponent = dt / reference_dt`. `f^a f^b = f^(a+b)`: two half steps
+/// damp exactly as one whole step.
+pub fn damping_factor(x: Real, end: Real, alpha: Real, exponent: Real) -> Real {
+    let f = 1.0 - (-alpha * (x - end).abs()).exp();
+    f.clamp(0.0, 1.0).powf(exponent)
 }

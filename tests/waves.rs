@@ -211,3 +211,105 @@ fn bad_piston_and_paddle_inputs_name_the_key() {
         assert_eq!(e.key.as_deref(), Some(key), "{motion}: {msg}");
     }
 }
+
+#[test]
+fn damping_factor_is_a_rate() {
+    use mdbc_isph::solver::damping_factor;
+    // Eq. 27: f = 1 - exp(-alpha |x - end|); zero at the end, near 1 far from it.
+    assert_eq!(damping_factor(18.0, 18.0, 2.0, 1.0), 0.0);
+    let f = damping_factor(16.5, 18.0, 2.0, 1.0);
+    assert!((f - (1.0 - (-3.0f64).exp())).abs() < 1e-15, "{f}");
+    // Two half steps damp as one whole step (f^a f^b = f^(a+b)), so the damping over a time
+    // does not depend on how it is cut into steps.
+    for x in [16.6, 17.0, 17.5, 17.99] {
+        let whole = damping_factor(x, 18.0, 2.0, 2.0);
+        let half = damping_factor(x, 18.0, 2.0, 1.0);
+        assert!(
+            (half * half - whole).abs() <= 1e-15 * whole.max(1e-300),
+            "x = {x}"
+        );
+    }
+}
+
+#[test]
+fn damping_zone_scales_the_velocity_by_the_factor_and_nothing_else() {
+    // The same state stepped with and without a damping zone over the far half of the dam-break
+    // tank (shifting off, so that damping is the last change to the velocity): every fluid
+    // particle in the zone ends the step with exactly the undamped velocity times
+    // f^(dt / reference_dt); every other particle and every position is unchanged.
+    use mdbc_isph::geometry::presets;
+    use mdbc_isph::solver::damping_factor;
+    use mdbc_isph::Parameters;
+    let base = Parameters {
+        dx: 0.02,
+        shift_coefficient: 0.0,
+        shift_velocity_coefficient: 0.0,
+        ..Parameters::default()
+    };
+    let damped = Parameters {
+        damping_zone_start: 0.8,
+        damping_zone_end: 1.61,
+        damping_alpha: 2.0,
+        damping_reference_dt: 1e-3,
+        ..base.clone()
+    };
+    let geometry = presets::lobovsky_tank();
+    let mut a = Solver::new(base.clone(), &geometry).unwrap();
+    while a.time() < 0.45 {
+        a.step().unwrap();
+    }
+    let state = a.checkpoint_state();
+    let mut b = Solver::new(damped.clone(), &geometry).unwrap();
+    let mut s = state.clone();
+    s.parameters = damped.clone();
+    b.restore_state(s).unwrap();
+    let dt = 5e-4;
+    a.step_with(dt).unwrap();
+    b.step_with(dt).unwrap();
+    let (pa, pb) = (a.particles(), b.particles());
+    let mut in_zone = 0;
+    for i in 0..pa.n_fluid {
+        assert_eq!(pa.position[i], pb.position[i]);
+        let x = pb.position[i].x;
+        let expected = if (0.8..=1.61).contains(&x) {
+            in_zone += 1;
+            pa.velocity[i] * damping_factor(x, 1.61, 2.0, dt / 1e-3)
+        } else {
+            pa.velocity[i]
+        };
+        assert_eq!(pb.velocity[i], expected, "particle {i} at x = {x}");
+    }
+    // The front has passed x = 0.8 m by t = 0.45 s (it reaches the far wall at 0.43 s).
+    assert!(in_zone > 20, "{in_zone} particles in the zone");
+}
+
+#[test]
+fn bad_damping_parameters_are_refused() {
+    use mdbc_isph::Parameters;
+    for (p, name) in [
+        (
+            Parameters {
+                damping_alpha: 0.0,
+                ..Parameters::default()
+            },
+            "damping_alpha",
+        ),
+        (
+            Parameters {
+                damping_reference_dt: -1e-4,
+                ..Parameters::default()
+            },
+            "damping_reference_dt",
+        ),
+        (
+            Parameters {
+                damping_zone_end: f64::NAN,
+                ..Parameters::default()
+            },
+            "damping_zone_end",
+        ),
+    ] {
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.name, name, "{e}");
+    }
+}

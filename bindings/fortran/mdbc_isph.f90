@@ -87,6 +87,10 @@ module mdbc_isph
     integer(c_int32_t) :: particle_collisions
     real(c_double) :: correction_eigenvalue_floor
     real(c_double) :: collision_distance
+    real(c_double) :: damping_zone_start
+    real(c_double) :: damping_zone_end
+    real(c_double) :: damping_alpha
+    real(c_double) :: damping_reference_dt
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -141,6 +141,10 @@ pub struct CaseParameters {
     pub correction_min_eigenvalue: Real,
     pub correction_eigenvalue_floor: Real,
     pub collision_distance: Real,
+    pub damping_zone_start: Real,
+    pub damping_zone_end: Real,
+    pub damping_alpha: Real,
+    pub damping_reference_dt: Real,
 }
 
 impl Default for CaseParameters {
@@ -189,6 +193,10 @@ impl CaseParameters {
             correction_min_eigenvalue,
             correction_eigenvalue_floor,
             collision_distance,
+            damping_zone_start,
+            damping_zone_end,
+            damping_alpha,
+            damping_reference_dt,
         } = p.clone();
         Self {
             dx,
@@ -226,6 +234,10 @@ impl CaseParameters {
             correction_min_eigenvalue,
             correction_eigenvalue_floor,
             collision_distance,
+            damping_zone_start,
+            damping_zone_end,
+            damping_alpha,
+            damping_reference_dt,
         }
     }
 
@@ -293,6 +305,10 @@ impl CaseParameters {
             correction_min_eigenvalue: self.correction_min_eigenvalue,
             correction_eigenvalue_floor: self.correction_eigenvalue_floor,
             collision_distance: self.collision_distance,
+            damping_zone_start: self.damping_zone_start,
+            damping_zone_end: self.damping_zone_end,
+            damping_alpha: self.damping_alpha,
+            damping_reference_dt: self.damping_reference_dt,
         };
         p.validate().map_err(|e| {
             // `time_stepping.cfl` and friends are flat keys in the case file.

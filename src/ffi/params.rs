@@ -112,6 +112,14 @@ pub struct MdbcParams {
     /// Distance below which two approaching fluid particles collide, as a fraction of dx, in
     /// (0, 1]. Default 0.65.
     pub collision_distance: f64,
+    /// Damping zone (paper Eq. 27) from this x (m)... Default 0 (with `damping_zone_end` 0: off).
+    pub damping_zone_start: f64,
+    /// ...to this x (m), where the fluid's velocity is zeroed. Equal ends: no damping. Default 0.
+    pub damping_zone_end: f64,
+    /// `alpha` of Eq. 27, 1/m (> 0). Default 2.
+    pub damping_alpha: f64,
+    /// Time over which the velocity is multiplied by Eq. 27's `f` once, s (> 0). Default 1e-4.
+    pub damping_reference_dt: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -174,6 +182,10 @@ impl From<&Parameters> for MdbcParams {
             particle_collisions: p.particle_collisions.into(),
             correction_eigenvalue_floor: p.correction_eigenvalue_floor,
             collision_distance: p.collision_distance,
+            damping_zone_start: p.damping_zone_start,
+            damping_zone_end: p.damping_zone_end,
+            damping_alpha: p.damping_alpha,
+            damping_reference_dt: p.damping_reference_dt,
         }
     }
 }
@@ -246,6 +258,10 @@ impl MdbcParams {
             particle_collisions: flag(self.particle_collisions, "params.particle_collisions")?,
             correction_eigenvalue_floor: self.correction_eigenvalue_floor,
             collision_distance: self.collision_distance,
+            damping_zone_start: self.damping_zone_start,
+            damping_zone_end: self.damping_zone_end,
+            damping_alpha: self.damping_alpha,
+            damping_reference_dt: self.damping_reference_dt,
             ..Parameters::default()
         };
         p.validate()
