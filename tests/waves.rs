@@ -313,3 +313,105 @@ fn bad_damping_parameters_are_refused() {
         assert_eq!(e.name, name, "{e}");
     }
 }
+
+fn shipped(name: &str) -> (Case, String) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    (Case::parse(&text, name).unwrap(), text)
+}
+
+#[test]
+fn shipped_wave_cases_parse_with_the_paper_values() {
+    for (file, period, stroke) in [
+        ("wave_train_h005.toml", 0.9951, 0.0290),
+        ("wave_train_h010.toml", 1.5688, 0.0976),
+    ] {
+        let (case, _) = shipped(file);
+        let m = case.motions[0].piston().unwrap().unwrap();
+        assert!((m.period() - period).abs() < 5e-5, "{file}");
+        assert!((m.stroke - stroke).abs() < 5e-5, "{file}");
+        let p = case.parameters().unwrap();
+        assert_eq!(
+            (p.dx, p.damping_zone_end, p.damping_alpha),
+            (0.025, 18.0, 2.0)
+        );
+        // The damping zone spans the last wavelength.
+        assert!((p.damping_zone_end - p.damping_zone_start - m.wavelength()).abs() < 1e-9);
+    }
+    for (file, depth, wavelength) in [
+        ("breakwater_d0266.toml", 0.266, 1.877),
+        ("breakwater_d0300.toml", 0.300, 1.964),
+    ] {
+        let (case, _) = shipped(file);
+        // The same walls and water as the preset the geometry tests check.
+        let g = case.geometry();
+        let preset = mdbc_isph::geometry::presets::didier_breakwater(depth);
+        for (a, b) in g.walls.iter().zip(&preset.walls) {
+            assert_eq!(a.points.len(), b.points.len(), "{file}");
+            for (p, q) in a.points.iter().zip(&b.points) {
+                assert!((p - q).norm() < 1e-12, "{file}: {p:?} vs {q:?}");
+            }
+        }
+        assert_eq!(g.fluid_regions, preset.fluid_regions, "{file}");
+        let m = case.motions[0].piston().unwrap().unwrap();
+        assert!(
+            (m.wavelength() - wavelength).abs() < 1e-3,
+            "{file}: {}",
+            m.wavelength()
+        );
+        assert!((m.period() - 1.3).abs() < 1e-12);
+        let sensors: Vec<_> = case
+            .probes
+            .iter()
+            .filter(|p| p.name().starts_with('S'))
+            .collect();
+        assert_eq!(sensors.len(), 6, "{file}");
+    }
+}
+
+#[test]
+fn coarse_breakwater_runs_a_second_with_the_paddle_moving() {
+    // The d = 0.266 m breakwater at dx = 20 mm for 1 s: the paddle ramps up and every corner
+    // kind of the geometry (the right angles at the paddle foot and the wall foot, the obtuse
+    // toe, the convex crest) is under water. The run must finish with no step failure, and the
+    // water at the wall, which the first waves reach only after about 2.5 s (toe 3.62 m away at
+    // c = L / T = 1.44 m/s), must read hydrostatic pressure on average: at S1, 0.0575 m below
+    // the surface, rho g (0.0575 - dx/2) = 466 Pa, the surface row carrying p = 0 (as in still
+    // water). The mean over the last half second within 25 %: the layer over the berm is four
+    // particles thick at this dx and sloshes from the start, single samples swing between 195
+    // and 709 Pa.
+    let (mut case, text) = shipped("breakwater_d0266.toml");
+    case.parameters.dx = 0.02;
+    case.t_end = 1.0;
+    case.output.frame_interval = 1.0;
+    let dir = std::env::temp_dir().join(format!("mdbc-breakwater-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let outcome = mdbc_isph::case::run::Run::start(&case, &text, &dir)
+        .unwrap()
+        .run(|_| {})
+        .unwrap();
+    assert_eq!(outcome.failure, None);
+    let log = std::fs::read_to_string(dir.join("probes.csv")).unwrap();
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    let s1 = header.iter().position(|h| *h == "S1").unwrap();
+    let rows: Vec<Vec<f64>> = log
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|c| mdbc_isph::output::csv::parse_value(c).unwrap())
+                .collect()
+        })
+        .collect();
+    let late: Vec<f64> = rows.iter().filter(|r| r[0] >= 0.5).map(|r| r[s1]).collect();
+    assert!(late.len() > 100 && late.iter().all(|p| p.is_finite()));
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    let expected = 1000.0 * 9.81 * (0.0575 - 0.01);
+    assert!(
+        (mean - expected).abs() < 0.25 * expected,
+        "S1 mean {mean} Pa against {expected} Pa"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
