@@ -149,7 +149,7 @@ static void test_params(MdbcParams *p) {
     EXPECT(mdbc_params_init(p), MDBC_STATUS_OK);
     CHECK(p->dx == 0.01 && p->rho == 1000.0 && p->gravity_y == -9.81);
     CHECK(p->time_stepping == MDBC_TIME_STEPPING_ADAPTIVE);
-    CHECK(p->ppe_preconditioner == MDBC_PRECONDITIONER_AMG);
+    CHECK(p->ppe_preconditioner == MDBC_PRECONDITIONER_ILU0);
     p->dx = 0.02;
 }
 

@@ -356,7 +356,7 @@ typedef struct MdbcParams {
   int32_t ppe_max_iterations;
   /**
    * `MDBC_PRECONDITIONER_JACOBI`, `MDBC_PRECONDITIONER_ILU0` or `MDBC_PRECONDITIONER_AMG`.
-   * Default AMG.
+   * Default ILU(0).
    */
   int32_t ppe_preconditioner;
   /**

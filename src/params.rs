@@ -104,9 +104,11 @@ pub struct Parameters {
     pub ppe_tolerance: Real,
     /// Iteration limit of the PPE solve. Default 2000.
     pub ppe_max_iterations: usize,
-    /// Preconditioner of the PPE solve. Default AMG: its iterations stay nearly flat as the
-    /// particle count grows; ILU(0) is cheaper to set up and wins on small, nearly steady systems
-    /// (still water), where a warm start leaves a few iterations.
+    /// Preconditioner of the PPE solve. Default ILU(0), the configuration the dam-break
+    /// validation ran with. AMG takes 5 instead of about 50 iterations on the dam break at
+    /// dx = 5 mm, keeps them nearly flat as the particle count grows, and solves about 1.8 times
+    /// faster there; ILU(0) is cheaper on small, nearly steady systems (still water), where a warm
+    /// start leaves a few iterations.
     pub ppe_preconditioner: PpePreconditioner,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
     pub reorder_interval: usize,
@@ -204,7 +206,7 @@ impl Default for Parameters {
             volume_error_limit: 0.002,
             ppe_tolerance: 1e-8,
             ppe_max_iterations: 2000,
-            ppe_preconditioner: PpePreconditioner::Amg,
+            ppe_preconditioner: PpePreconditioner::Ilu0,
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),

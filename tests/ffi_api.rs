@@ -189,7 +189,7 @@ fn params_defaults_and_validation() {
     assert_eq!(p.rho, 1000.0);
     assert_eq!(p.gravity_y, -9.81);
     assert_eq!(p.time_stepping, MdbcTimeStepping::Adaptive as i32);
-    assert_eq!(p.ppe_preconditioner, MdbcPreconditioner::Amg as i32);
+    assert_eq!(p.ppe_preconditioner, MdbcPreconditioner::Ilu0 as i32);
     assert_eq!((p.c_cut, p.c_van, p.mirror_includes_dummies), (1, 1, 0));
     assert_eq!(mdbc_params_size(), std::mem::size_of::<MdbcParams>());
     assert_eq!(

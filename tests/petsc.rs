@@ -483,7 +483,7 @@ fn backend_by_name_builds_both() {
     let p = params(0.02);
     assert_eq!(
         backend_by_name("native", "", &p).unwrap().name(),
-        "bicgstab+amg"
+        "bicgstab+ilu0"
     );
     assert_eq!(
         backend_by_name("petsc", "", &p).unwrap().name(),

@@ -87,7 +87,7 @@ pub struct MdbcParams {
     /// Iteration limit of the PPE solve (>= 1). Default 2000.
     pub ppe_max_iterations: i32,
     /// `MDBC_PRECONDITIONER_JACOBI`, `MDBC_PRECONDITIONER_ILU0` or `MDBC_PRECONDITIONER_AMG`.
-    /// Default AMG.
+    /// Default ILU(0).
     pub ppe_preconditioner: i32,
     /// Steps between reorderings of the fluid by cell; 0 never. Default 25.
     pub reorder_interval: i32,
