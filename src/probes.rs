@@ -80,6 +80,14 @@ pub enum Probe {
         /// smallest x of the band's particles).
         from: Option<Real>,
     },
+    /// One component of the fluid velocity in m/s at `point`: [`Solver::velocity_at`]. Several
+    /// at one x and different heights make a velocity profile.
+    Velocity {
+        /// Where, in m.
+        point: Vector,
+        /// Which component.
+        component: Component,
+    },
     /// One component of the force per unit width on the wall with this id, in N/m:
     /// see [`wall_force`].
     WallForce {
@@ -344,6 +352,11 @@ impl ProbeSet {
                         }
                     }
                 }
+                Probe::Velocity { point, .. } => {
+                    if !finite(point) {
+                        return Err(invalid("the point has a non-finite coordinate"));
+                    }
+                }
                 Probe::WallForce { wall, .. } => {
                     if !walls.iter().any(|w| w.id == *wall) {
                         return Err(ProbeError::UnknownWall {
@@ -382,6 +395,12 @@ impl ProbeSet {
                 gap,
                 from,
             } => surge_front(solver, *floor, *band, *gap, *from),
+            Probe::Velocity { point, component } => {
+                solver.velocity_at(*point).map(|v| match component {
+                    Component::X => v.x,
+                    Component::Y => v.y,
+                })
+            }
             Probe::WallForce { wall, component } => {
                 let w = self.walls.iter().position(|w| w.id == *wall)?;
                 let f = wall_force(solver, &self.walls[w], self.tracker.displacement(solver, w));

@@ -449,6 +449,23 @@ impl Solver {
         (den > 0.0).then(|| num / den)
     }
 
+    /// Fluid velocity at a point in m/s, by a Shepard average over the fluid particles within one
+    /// kernel support. `None` when no fluid particle is that close (the point is dry).
+    pub fn velocity_at(&self, x: Vector) -> Option<Vector> {
+        let p = &self.particles;
+        let s = self.kernel.support();
+        let (mut num, mut den) = (Vector::zeros(), 0.0);
+        for (r, v) in p.position[..p.n_fluid].iter().zip(&p.velocity) {
+            let d = (r - x).norm();
+            if d < s {
+                let w = self.kernel.w(d);
+                num += v * w;
+                den += w;
+            }
+        }
+        (den > 0.0).then(|| num / den)
+    }
+
     /// Free-surface elevation at horizontal position `x` (a wave gauge): the highest point of the
     /// vertical line through `x` where the fluid's kernel sum reaches one half, in m along the
     /// up direction. `None` when the line is dry.

@@ -415,3 +415,39 @@ fn coarse_breakwater_runs_a_second_with_the_paddle_moving() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn velocity_probe_reads_the_fluid_velocity() {
+    // At rest the probe reads zero; next to a paddle pushing at a constant 0.05 m/s for 0.3 s
+    // the water moves with it: the probe 1.5 spacings from the paddle face, half-way down,
+    // reads a positive u of the order of the paddle's speed (between 0.3 and 1.5 times it; the
+    // water further out moves less, and the kernel average reaches 2.6 dx), and v stays small
+    // against it.
+    let text = format!(
+        "{FLUME}[[motions]]\ntype = \"constant\"\nwall = 2\nvelocity = [0.05, 0.0]\n\
+         [[probes]]\nname = \"u\"\ntype = \"velocity\"\npoint = [0.075, 0.25]\ncomponent = \"x\"\n\
+         [[probes]]\nname = \"v\"\ntype = \"velocity\"\npoint = [0.075, 0.25]\ncomponent = \"y\"\n"
+    );
+    let case = Case::parse(&text, "flume.toml").unwrap();
+    let mut solver = Solver::new(case.parameters().unwrap(), &case.geometry()).unwrap();
+    let probes =
+        mdbc_isph::probes::ProbeSet::new(&solver, &case.geometry().walls, case.probes()).unwrap();
+    let before = probes.sample(&solver);
+    assert!(
+        before[0].abs() < 1e-9 && before[1].abs() < 1e-9,
+        "{before:?}"
+    );
+    while solver.time() < 0.3 {
+        solver
+            .set_wall_velocity(2, case.motions[0].velocity(solver.time()))
+            .unwrap();
+        solver.step().unwrap();
+    }
+    let after = probes.sample(&solver);
+    assert!(
+        after[0] > 0.3 * 0.05 && after[0] < 1.5 * 0.05,
+        "u = {} next to a paddle at 0.05 m/s",
+        after[0]
+    );
+    assert!(after[1].abs() < 0.5 * after[0], "v = {}", after[1]);
+}

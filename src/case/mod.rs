@@ -645,6 +645,16 @@ pub enum CaseProbe {
         #[serde(default)]
         from: Option<Real>,
     },
+    /// One component of the fluid velocity at a point, in m/s (the Shepard average of the fluid
+    /// particles within a kernel support); several at one x make a profile.
+    Velocity {
+        /// Column name.
+        name: String,
+        /// Where, `[x, y]` in m.
+        point: [Real; 2],
+        /// `"x"` or `"y"`.
+        component: Component,
+    },
     /// One component of the force per unit width on a wall, in N/m.
     WallForce {
         /// Column name.
@@ -667,6 +677,7 @@ impl CaseProbe {
             CaseProbe::Pressure { name, .. }
             | CaseProbe::Elevation { name, .. }
             | CaseProbe::Front { name, .. }
+            | CaseProbe::Velocity { name, .. }
             | CaseProbe::WallForce { name, .. } => name,
         }
     }
@@ -694,6 +705,12 @@ impl CaseProbe {
                 band: *band,
                 gap: *gap,
                 from: *from,
+            },
+            CaseProbe::Velocity {
+                point, component, ..
+            } => Probe::Velocity {
+                point: v(point),
+                component: *component,
             },
             CaseProbe::WallForce {
                 wall, component, ..
@@ -1128,6 +1145,11 @@ impl Case {
                     }
                     if gap.is_some_and(|b| !(b.is_finite() && b > 0.0)) {
                         return err(format!("probes.{i}.gap"), "must be finite and > 0");
+                    }
+                }
+                CaseProbe::Velocity { point, .. } => {
+                    if !finite2(point) {
+                        return err(format!("probes.{i}.point"), "must be finite");
                     }
                 }
                 CaseProbe::WallForce { wall, .. } => {
