@@ -416,6 +416,11 @@ typedef struct MdbcParams {
    * Time over which the velocity is multiplied by Eq. 27's `f` once, s (> 0). Default 1e-4.
    */
   double damping_reference_dt;
+  /**
+   * Remove fluid particles that leave the domain instead of failing the step (0/1); the
+   * particle count then falls (query `mdbc_solver_particle_counts` again). Default 0.
+   */
+  int32_t remove_escaped_fluid;
 } MdbcParams;
 
 /**
@@ -467,6 +472,11 @@ typedef struct MdbcStepReport {
    * removed this step.
    */
   int64_t n_collisions;
+  /**
+   * Fluid particles removed this step because they left the domain
+   * (`remove_escaped_fluid`).
+   */
+  int64_t n_removed;
 } MdbcStepReport;
 
 #ifdef __cplusplus

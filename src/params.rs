@@ -149,6 +149,13 @@ pub struct Parameters {
     /// it off.
     #[serde(default)]
     pub damping_zone_start: Real,
+    /// A fluid particle that leaves the domain (the box of the walls and particles grown by half
+    /// its larger side, at least ten kernel supports) is removed and counted
+    /// (`StepReport::n_removed`) instead of failing the step with `LeftDomain`: for open tanks
+    /// whose spray may fly out. Dummies must still stay inside. Default false. The particle
+    /// count then falls; fields and frames carry the particles left, ids unchanged.
+    #[serde(default)]
+    pub remove_escaped_fluid: bool,
     /// Far end of the damping zone (where the velocity is zeroed), x in m. Default 0.
     #[serde(default)]
     pub damping_zone_end: Real,
@@ -212,6 +219,7 @@ impl Default for Parameters {
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
             collision_distance: 0.65,
             damping_zone_start: 0.0,
+            remove_escaped_fluid: false,
             damping_zone_end: 0.0,
             damping_alpha: default_damping_alpha(),
             damping_reference_dt: default_damping_reference_dt(),

@@ -63,6 +63,29 @@ impl Particles {
         }
     }
 
+    /// Keeps only the fluid particles `keep` (increasing indices), in that order, dropping the
+    /// others; the dummies are untouched.
+    pub fn retain_fluid(&mut self, keep: &[usize]) {
+        let nf = self.n_fluid;
+        fn apply<T: Copy>(v: &mut Vec<T>, keep: &[usize], nf: usize) {
+            let tail = v.len().saturating_sub(nf);
+            let mut out: Vec<T> = Vec::with_capacity(keep.len() + tail);
+            out.extend(keep.iter().map(|&i| v[i]));
+            if v.len() > nf {
+                out.extend_from_slice(&v[nf..]);
+            }
+            *v = out;
+        }
+        apply(&mut self.position, keep, nf);
+        apply(&mut self.velocity, keep, nf);
+        apply(&mut self.pressure, keep, nf);
+        apply(&mut self.id, keep, nf);
+        apply(&mut self.free_surface, keep, nf);
+        apply(&mut self.kernel_sum_ref, keep, nf);
+        apply(&mut self.surface_distance_ref, keep, nf);
+        self.n_fluid = keep.len();
+    }
+
     /// Applies a permutation to the fluid particles: new fluid `k` is old fluid `perm[k]`.
     pub fn permute_fluid(&mut self, perm: &[usize]) {
         fn apply<T: Copy>(v: &mut [T], perm: &[usize]) {

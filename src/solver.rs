@@ -123,6 +123,9 @@ pub struct StepReport {
     /// Fluid particles whose approach to a neighbour closer than `collision_distance` was
     /// removed this step.
     pub n_collisions: usize,
+    /// Fluid particles removed this step because they left the domain
+    /// (`Parameters::remove_escaped_fluid`).
+    pub n_removed: usize,
 }
 
 /// Fields of the fluid and dummy particles, in original order (by id).
@@ -408,13 +411,22 @@ impl Solver {
         Ok(())
     }
 
-    /// Fields of all particles in original order.
+    /// Fields of all particles in original order (by id; removed particles leave gaps).
     pub fn fields(&self) -> Fields {
         let p = &self.particles;
         let n = p.len();
-        let mut order = vec![0usize; n];
+        let mut order = vec![usize::MAX; n];
+        let mut dense = true;
         for (i, &id) in p.id.iter().enumerate() {
-            order[id as usize] = i;
+            match order.get_mut(id as usize) {
+                Some(o) => *o = i,
+                None => dense = false,
+            }
+        }
+        if !dense {
+            // Particles were removed (`remove_escaped_fluid`): the ids have gaps.
+            order = (0..n).collect();
+            order.sort_unstable_by_key(|&i| p.id[i]);
         }
         Fields {
             position: order.iter().map(|&i| p.position[i]).collect(),
@@ -1024,6 +1036,7 @@ impl Solver {
         boundary.move_walls(&mut particles.position[nf..], dt);
 
         // Checks: finite values, particles inside the domain.
+        let mut escaped: Vec<usize> = Vec::new();
         for i in 0..nf {
             let (r, v) = (particles.position[i], particles.velocity[i]);
             let id = particles.id[i];
@@ -1050,6 +1063,10 @@ impl Solver {
             }
             let (lo, hi) = self.domain;
             if r.x < lo.x || r.y < lo.y || r.x > hi.x || r.y > hi.y {
+                if prm.remove_escaped_fluid {
+                    escaped.push(i);
+                    continue;
+                }
                 return Err(StepError::LeftDomain {
                     id,
                     x: r.x,
@@ -1073,13 +1090,28 @@ impl Solver {
                 });
             }
         }
-        let v_max = particles.velocity[..nf]
+        // The maxima that choose the next step, over the particles that stay.
+        let mut gone = escaped.iter().peekable();
+        let mut keep = Vec::with_capacity(nf - escaped.len());
+        for i in 0..nf {
+            if gone.peek() == Some(&&i) {
+                gone.next();
+            } else {
+                keep.push(i);
+            }
+        }
+        let v_max = keep
             .iter()
-            .map(|v| v.norm())
+            .map(|&i| particles.velocity[i].norm())
             .fold(0.0, Real::max);
-        let a_max = (0..nf)
-            .map(|i| ((v_new[i] - v_old[i]) / dt).norm())
+        let a_max = keep
+            .iter()
+            .map(|&i| ((v_new[i] - v_old[i]) / dt).norm())
             .fold(0.0, Real::max);
+        if !escaped.is_empty() {
+            particles.retain_fluid(&keep);
+        }
+        let nf = particles.n_fluid;
         let report = StepReport {
             time: time + dt,
             dt,
@@ -1092,6 +1124,7 @@ impl Solver {
             max_speed: v_max,
             n_wall_guarded: guarded,
             n_collisions: collided,
+            n_removed: escaped.len(),
         };
         times.other += lap.split();
         Ok((report, v_max, a_max))

@@ -451,3 +451,98 @@ fn velocity_probe_reads_the_fluid_velocity() {
     );
     assert!(after[1].abs() < 0.5 * after[0], "v = {}", after[1]);
 }
+
+#[test]
+fn escaped_fluid_is_removed_and_counted_when_asked() {
+    // Gravity pointing up in an open tank: the water falls out of the top. Without
+    // `remove_escaped_fluid` the first particle to leave the domain ends the run (LeftDomain,
+    // state unchanged); with it the particles that leave are removed and counted, the rest
+    // carry on, their ids stay unique, and the fields (by id) still cover every particle left.
+    use mdbc_isph::geometry::presets;
+    use mdbc_isph::params::TimeStepping;
+    use mdbc_isph::solver::StepError;
+    use mdbc_isph::Parameters;
+    let params = |remove| Parameters {
+        dx: 0.02,
+        gravity: mdbc_isph::math::Vector::new(0.0, 9.81),
+        time_stepping: TimeStepping::Fixed(1e-3),
+        remove_escaped_fluid: remove,
+        ..Parameters::default()
+    };
+    let g = presets::still_tank(0.4, 0.2, 0.3);
+    let mut strict = Solver::new(params(false), &g).unwrap();
+    let nf0 = strict.particles().n_fluid;
+    let failure = loop {
+        match strict.step() {
+            Ok(_) => assert!(strict.time() < 2.0, "nothing left the domain"),
+            Err(e) => break e,
+        }
+    };
+    assert!(matches!(failure, StepError::LeftDomain { .. }), "{failure}");
+    assert_eq!(strict.particles().n_fluid, nf0);
+
+    let mut lenient = Solver::new(params(true), &g).unwrap();
+    let mut removed = 0;
+    while lenient.time() < strict.time() + 0.2 {
+        removed += lenient.step().unwrap().n_removed;
+    }
+    let p = lenient.particles();
+    assert!(removed > 0);
+    assert_eq!(p.n_fluid + removed, nf0);
+    let mut ids = p.id.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), p.len());
+    let f = lenient.fields();
+    assert_eq!(f.position.len(), p.len());
+    assert_eq!(f.kind.iter().filter(|&&k| k == 0).count(), p.n_fluid);
+}
+
+#[test]
+fn a_case_run_carries_on_past_escaped_fluid_and_reports_it() {
+    // The same upside-down tank as a case run with frames: the run completes, summary.json
+    // counts the removed particles, and the last frame holds exactly the particles left.
+    let text = r#"
+t_end = 0.6
+[parameters]
+dx = 0.02
+gravity = [0.0, 9.81]
+remove_escaped_fluid = true
+[[walls]]
+id = 1
+points = [[0.0, 0.3], [0.0, 0.0], [0.4, 0.0], [0.4, 0.3]]
+fluid_side = "left"
+[[fluid]]
+type = "rectangle"
+min = [0.0, 0.0]
+max = [0.4, 0.2]
+[output]
+frame_interval = 0.1
+"#;
+    let case = Case::parse(text, "upside-down.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("mdbc-escape-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let outcome = mdbc_isph::case::run::Run::start(&case, text, &dir)
+        .unwrap()
+        .run(|_| {})
+        .unwrap();
+    assert_eq!(outcome.failure, None);
+    let particles = &outcome.summary["particles"];
+    let removed = particles["fluid_removed"].as_u64().unwrap();
+    let fluid = particles["fluid"].as_u64().unwrap();
+    assert!(removed > 0, "{particles}");
+    assert_eq!(fluid + removed, 200, "{particles}"); // 20 x 10 particles at the start
+    let last = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().into_string().unwrap()))
+        .filter(|n| n.starts_with("frame_") && n.ends_with(".vtp"))
+        .max()
+        .unwrap();
+    let vtp = std::fs::read_to_string(dir.join(last)).unwrap();
+    let total = particles["total"].as_u64().unwrap();
+    assert!(
+        vtp.contains(&format!("NumberOfPoints=\"{total}\"")),
+        "last frame does not hold {total} points"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -91,6 +91,7 @@ module mdbc_isph
     real(c_double) :: damping_zone_end
     real(c_double) :: damping_alpha
     real(c_double) :: damping_reference_dt
+    integer(c_int32_t) :: remove_escaped_fluid
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).
@@ -106,6 +107,7 @@ module mdbc_isph
     real(c_double) :: max_speed
     integer(c_int64_t) :: n_wall_guarded
     integer(c_int64_t) :: n_collisions
+    integer(c_int64_t) :: n_removed
   end type mdbc_step_report_t
 
   !> A geometry under construction: walls, fluid regions, explicit particles.

@@ -457,7 +457,7 @@ fn step_call(
 fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
     let v = real(u);
     let i = int(u);
-    match u.int_in_range(0..=36u8).unwrap_or(0) {
+    match u.int_in_range(0..=37u8).unwrap_or(0) {
         0 => p.dx = v,
         1 => p.h_over_dx = v,
         2 => p.n_layers = i,
@@ -494,6 +494,7 @@ fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
         33 => p.damping_zone_end = v,
         34 => p.damping_alpha = v,
         35 => p.damping_reference_dt = v,
+        36 => p.remove_escaped_fluid = i,
         _ => *p = default_params(),
     }
     // A wide kernel makes every particle a neighbour of hundreds: slow steps, nothing new.

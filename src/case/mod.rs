@@ -145,6 +145,7 @@ pub struct CaseParameters {
     pub damping_zone_end: Real,
     pub damping_alpha: Real,
     pub damping_reference_dt: Real,
+    pub remove_escaped_fluid: bool,
 }
 
 impl Default for CaseParameters {
@@ -197,6 +198,7 @@ impl CaseParameters {
             damping_zone_end,
             damping_alpha,
             damping_reference_dt,
+            remove_escaped_fluid,
         } = p.clone();
         Self {
             dx,
@@ -238,6 +240,7 @@ impl CaseParameters {
             damping_zone_end,
             damping_alpha,
             damping_reference_dt,
+            remove_escaped_fluid,
         }
     }
 
@@ -309,6 +312,7 @@ impl CaseParameters {
             damping_zone_end: self.damping_zone_end,
             damping_alpha: self.damping_alpha,
             damping_reference_dt: self.damping_reference_dt,
+            remove_escaped_fluid: self.remove_escaped_fluid,
         };
         p.validate().map_err(|e| {
             // `time_stepping.cfl` and friends are flat keys in the case file.

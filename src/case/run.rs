@@ -127,6 +127,9 @@ struct Book {
     wall_clock_s: Real,
     /// Times this run was resumed from, in s.
     resumed_from: Vec<Real>,
+    /// Fluid particles removed for leaving the domain (`remove_escaped_fluid`).
+    #[serde(default)]
+    fluid_removed: u64,
 }
 
 /// A run of a case in an output directory.
@@ -729,6 +732,7 @@ impl Run {
             self.book.iterations_sum += r.ppe_iterations as u64;
             self.book.iterations_max = self.book.iterations_max.max(r.ppe_iterations as u64);
             self.book.last_dt = Some(r.dt);
+            self.book.fluid_removed += r.n_removed as u64;
             self.last_report = Some(*r);
         }
         let time = self.solver.time();
@@ -836,6 +840,7 @@ impl Run {
                 "fluid": p.n_fluid,
                 "dummy": p.n_dummy(),
                 "total": p.len(),
+                "fluid_removed": self.book.fluid_removed,
             },
             "steps": steps,
             "wall_clock_s": self.book.wall_clock_s + self.started.elapsed().as_secs_f64(),

@@ -120,6 +120,9 @@ pub struct MdbcParams {
     pub damping_alpha: f64,
     /// Time over which the velocity is multiplied by Eq. 27's `f` once, s (> 0). Default 1e-4.
     pub damping_reference_dt: f64,
+    /// Remove fluid particles that leave the domain instead of failing the step (0/1); the
+    /// particle count then falls (query `mdbc_solver_particle_counts` again). Default 0.
+    pub remove_escaped_fluid: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -186,6 +189,7 @@ impl From<&Parameters> for MdbcParams {
             damping_zone_end: p.damping_zone_end,
             damping_alpha: p.damping_alpha,
             damping_reference_dt: p.damping_reference_dt,
+            remove_escaped_fluid: p.remove_escaped_fluid.into(),
         }
     }
 }
@@ -262,6 +266,7 @@ impl MdbcParams {
             damping_zone_end: self.damping_zone_end,
             damping_alpha: self.damping_alpha,
             damping_reference_dt: self.damping_reference_dt,
+            remove_escaped_fluid: flag(self.remove_escaped_fluid, "params.remove_escaped_fluid")?,
             ..Parameters::default()
         };
         p.validate()

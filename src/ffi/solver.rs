@@ -40,6 +40,9 @@ pub struct MdbcStepReport {
     /// Fluid particles whose approach to a neighbour closer than `collision_distance` was
     /// removed this step.
     pub n_collisions: i64,
+    /// Fluid particles removed this step because they left the domain
+    /// (`remove_escaped_fluid`).
+    pub n_removed: i64,
 }
 
 fn c_i64(n: impl TryInto<i64>) -> i64 {
@@ -60,6 +63,7 @@ impl From<&StepReport> for MdbcStepReport {
             max_speed: r.max_speed,
             n_wall_guarded: c_i64(r.n_wall_guarded),
             n_collisions: c_i64(r.n_collisions),
+            n_removed: c_i64(r.n_removed),
         }
     }
 }
