@@ -3,7 +3,8 @@
 //!
 //! # Set-up
 //!
-//! Level by level, from the matrix `A` of the finest level:
+//! The hierarchy is built for `D^-1 A` (every row divided by its diagonal, the residual likewise
+//! on application), so that the row scaling of the matrix does not matter. Level by level:
 //!
 //! 1. **Strength.** `j` is strongly connected to `i` when `|a_ij| >= theta sqrt(|a_ii a_jj|)`
 //!    ([`Amg::strength_threshold`], 0.08 by default, a common choice in two dimensions).
@@ -14,8 +15,11 @@
 //!    no strong connection to an aggregate) with their free strong neighbours.
 //! 3. **Prolongation.** The tentative prolongator `P0` is piecewise constant over the aggregates
 //!    (the constant is the near null space of the PPE: a Laplacian with unit row scaling). It is
-//!    smoothed by one damped Jacobi step, `P = (I - omega D^-1 A) P0` with
-//!    `omega = 4 / (3 rho)`, `rho` the Gershgorin bound of the spectral radius of `D^-1 A`.
+//!    smoothed by one damped Jacobi step with the filtered matrix `A_F` (the strong connections,
+//!    the weak ones added to the diagonal so that row sums are kept):
+//!    `P = (I - omega D_F^-1 A_F) P0`, `omega = 4 / (3 rho)`, `rho` the spectral radius of
+//!    `D^-1 A` estimated by eight power iterations, times 1.1 (the estimate approaches it from
+//!    below), capped by the Gershgorin bound.
 //! 4. **Coarse operator.** `A_c = R A P` with `R = P^T` (Galerkin).
 //!
 //! Coarsening stops when a level has at most [`Amg::coarse_size`] unknowns (solved exactly by a
@@ -33,7 +37,8 @@
 //!
 //! Unlike ILU(0), whose iterations grow with the number of unknowns (like `1/dx` for a
 //! Laplacian), the number of Krylov iterations with this preconditioner stays nearly constant as
-//! the particle count grows, and every stage runs in parallel.
+//! the particle count grows, and its application runs in parallel (the aggregation of the
+//! set-up, a greedy pass, and the coarsest LU are sequential).
 
 use rayon::prelude::*;
 
@@ -346,6 +351,12 @@ impl Amg {
     pub(crate) fn setup_csr(&mut self, a: &CsrRef<'_>) -> Result<(), SolveError> {
         self.levels.clear();
         self.coarse = None;
+        if a.nrows > u32::MAX as usize {
+            return Err(SolveError::Dimension(format!(
+                "AMG: {} unknowns, more than its 32-bit indices hold",
+                a.nrows
+            )));
+        }
         let mut fine = Csr::from_ref(a);
         let r = jacobi_data(&fine, 0).and_then(|(inv, _)| {
             for (i, &s) in inv.iter().enumerate() {
