@@ -148,6 +148,10 @@ fi
   Definitely and indirectly lost bytes, and errors, must be zero.
 - The resident-set check of `examples-c/soak.c` is skipped under Valgrind and the sanitisers,
   which hold freed memory back on purpose.
+- Fuzzing: the table's runs are the script's short ones. The million-execution campaigns, one
+  process per target, are recorded with their commands in `fuzz/README.md`: 1,050,000
+  executions of `case_parser` and at least 10^6 of `c_api`, with no crash, hang or sanitizer
+  report.
 NOTES
 } >"$doc"
 echo "wrote $doc"

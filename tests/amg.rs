@@ -366,3 +366,50 @@ fn solver_with_amg_matches_ilu0_on_the_dam_break() {
     assert!(dr <= 1e-6, "{dr}");
     assert!(amg_it < ilu_it, "AMG {amg_it} vs ILU(0) {ilu_it}");
 }
+
+/// A matrix that defeats smoothed aggregation: Poisson shifted into indefiniteness
+/// (`A - sigma I`, a Helmholtz operator with negative eigenvalues), for which the aggregation's
+/// coarse correction has the wrong sign on the smooth modes. On 100^2 unknowns with
+/// sigma = 0.03, AMG leaves a residual of 0.11 after 100 iterations.
+fn shifted_poisson(m: usize, sigma: f64) -> CsrMatrix {
+    let a = poisson(m);
+    let mut t = TriMat::new((m * m, m * m));
+    for (v, (i, j)) in a.iter() {
+        t.add_triplet(i, j, if i == j { v - sigma } else { *v });
+    }
+    t.to_csr()
+}
+
+#[test]
+fn amg_falls_back_to_ilu0_where_it_does_not_converge() {
+    let a = shifted_poisson(100, 0.03);
+    let b = rhs(a.rows());
+    let mut strict = BiCgStab::new(Preconditioner::Amg);
+    strict.fallback_to_ilu = false;
+    strict.max_iterations = mdbc_isph::linsolve::AMG_FALLBACK_ITERATIONS;
+    let mut x = vec![0.0; a.rows()];
+    let alone = strict.solve(&a, &b, &mut x);
+    eprintln!("AMG alone: {alone:?}");
+    // ILU(0) alone converges on it, slowly (966 iterations measured).
+    let mut ilu = BiCgStab::new(Preconditioner::Ilu0).with_max_iterations(2000);
+    let mut x = vec![0.0; a.rows()];
+    assert!(ilu.solve(&a, &b, &mut x).is_ok());
+    assert!(alone.is_err(), "{alone:?}");
+    let mut s = BiCgStab::new(Preconditioner::Amg).with_max_iterations(2000);
+    let mut x = vec![0.0; a.rows()];
+    let info = s.solve(&a, &b, &mut x).unwrap();
+    eprintln!("with fallback: {info:?}");
+    assert_eq!(s.amg_fallbacks(), 1);
+    // The iterations of both attempts are counted.
+    assert!(
+        info.iterations > mdbc_isph::linsolve::AMG_FALLBACK_ITERATIONS,
+        "{info:?}"
+    );
+    let r: Vec<f64> = mul(&a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    assert!(norm(&r) <= 1.01 * s.tolerance * norm(&b));
+    // Where AMG converges, no fallback.
+    let p = poisson(64);
+    let mut x = vec![0.0; p.rows()];
+    s.solve(&p, &rhs(p.rows()), &mut x).unwrap();
+    assert_eq!(s.amg_fallbacks(), 1);
+}

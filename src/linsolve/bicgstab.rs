@@ -9,6 +9,10 @@ use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
 /// Default relative residual tolerance of [`BiCgStab`].
 pub const DEFAULT_TOLERANCE: f64 = 1e-8;
 
+/// Iterations [`BiCgStab`] gives the AMG preconditioner before it falls back to ILU(0)
+/// ([`BiCgStab::fallback_to_ilu`]). On the dam break AMG needs 4-11 iterations per solve.
+pub const AMG_FALLBACK_ITERATIONS: usize = 100;
+
 /// Default iteration limit of [`BiCgStab`].
 pub const DEFAULT_MAX_ITERATIONS: usize = 1000;
 
@@ -39,6 +43,12 @@ pub struct BiCgStab {
     pub max_iterations: usize,
     /// Preconditioner, applied from the right. Default [`Preconditioner::Ilu0`].
     pub preconditioner: Preconditioner,
+    /// With [`Preconditioner::Amg`]: when the AMG hierarchy cannot be built or the iteration
+    /// has not converged after [`AMG_FALLBACK_ITERATIONS`], solve again with ILU(0) from the
+    /// same initial guess (the iterations of both are reported). Default true. The decision
+    /// depends on the system alone, so results stay reproducible.
+    pub fallback_to_ilu: bool,
+    fallbacks: u64,
     jacobi: Jacobi,
     ilu: Ilu0,
     amg: Amg,
@@ -91,6 +101,8 @@ impl BiCgStab {
             jacobi: Jacobi::default(),
             ilu: Ilu0::default(),
             amg: Amg::default(),
+            fallback_to_ilu: true,
+            fallbacks: 0,
             work: Workspace::default(),
         }
     }
@@ -132,23 +144,85 @@ impl BiCgStab {
                 residual: 0.0,
             });
         }
-        match self.preconditioner {
+        self.work.resize(n);
+        let tol_abs = self.tolerance * b_norm;
+        let pc = self.preconditioner;
+        if pc == Preconditioner::Amg && self.fallback_to_ilu {
+            // AMG first, within AMG_FALLBACK_ITERATIONS; if its hierarchy cannot be built or the
+            // iteration does not converge, ILU(0) from the same initial guess with the rest of
+            // the budget.
+            let x0 = x.to_vec();
+            let budget = self.max_iterations.min(AMG_FALLBACK_ITERATIONS);
+            let first = self
+                .amg
+                .setup_csr(a)
+                .and_then(|()| self.run(a, b, x, pc, budget, b_norm, tol_abs));
+            let used = match &first {
+                Ok(_) => return first,
+                Err(SolveError::NotConverged { iterations, .. })
+                | Err(SolveError::Breakdown { iterations, .. }) => *iterations,
+                Err(SolveError::Preconditioner(_)) => 0,
+                Err(_) => return first,
+            };
+            let rest = self.max_iterations.saturating_sub(used);
+            if rest == 0 {
+                // The whole budget went to AMG.
+                return first;
+            }
+            self.fallbacks += 1;
+            x.copy_from_slice(&x0);
+            self.ilu.factor_csr(a)?;
+            return self
+                .run(a, b, x, Preconditioner::Ilu0, rest, b_norm, tol_abs)
+                .map(|info| SolveInfo {
+                    iterations: info.iterations + used,
+                    ..info
+                })
+                .map_err(|e| match e {
+                    SolveError::NotConverged {
+                        iterations,
+                        residual,
+                    } => SolveError::NotConverged {
+                        iterations: iterations + used,
+                        residual,
+                    },
+                    other => other,
+                });
+        }
+        match pc {
             Preconditioner::None => {}
             Preconditioner::Jacobi => self.jacobi.update_csr(a)?,
             Preconditioner::Ilu0 => self.ilu.factor_csr(a)?,
             Preconditioner::Amg => self.amg.setup_csr(a)?,
         }
-        self.work.resize(n);
-        let tol_abs = self.tolerance * b_norm;
+        self.run(a, b, x, pc, self.max_iterations, b_norm, tol_abs)
+    }
 
+    /// Runs [`BiCgStab::iterate`] with the workspace taken out of `self` for the duration.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        a: &CsrRef<'_>,
+        b: &[f64],
+        x: &mut [f64],
+        pc: Preconditioner,
+        max_iterations: usize,
+        b_norm: f64,
+        tol_abs: f64,
+    ) -> Result<SolveInfo, SolveError> {
         let mut w = std::mem::take(&mut self.work);
-        let result = self.iterate(a, b, x, &mut w, b_norm, tol_abs);
+        let result = self.iterate(a, b, x, &mut w, pc, max_iterations, b_norm, tol_abs);
         self.work = w;
         result
     }
 
-    fn precondition(&self, r: &[f64], z: &mut [f64], amg: &mut AmgWork) {
-        match self.preconditioner {
+    /// Solves that fell back from AMG to ILU(0) since the solver was made.
+    pub fn amg_fallbacks(&self) -> u64 {
+        self.fallbacks
+    }
+
+    fn precondition(&self, pc: Preconditioner, r: &[f64], z: &mut [f64], amg: &mut AmgWork) {
+        match pc {
             Preconditioner::None => copy(r, z),
             Preconditioner::Jacobi => self.jacobi.apply_unchecked(r, z),
             Preconditioner::Ilu0 => self.ilu.apply_unchecked(r, z),
@@ -163,6 +237,8 @@ impl BiCgStab {
         b: &[f64],
         x: &mut [f64],
         w: &mut Workspace,
+        pc: Preconditioner,
+        max_iterations: usize,
         b_norm: f64,
         tol_abs: f64,
     ) -> Result<SolveInfo, SolveError> {
@@ -190,7 +266,7 @@ impl BiCgStab {
             let (mut rho_prev, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
             let mut fresh = true;
             loop {
-                if it >= self.max_iterations {
+                if it >= max_iterations {
                     a.residual(x, b, &mut w.r);
                     return Err(SolveError::NotConverged {
                         iterations: it,
@@ -219,7 +295,7 @@ impl BiCgStab {
                         }
                     });
                 }
-                self.precondition(&w.p, &mut w.p_hat, &mut w.amg);
+                self.precondition(pc, &w.p, &mut w.p_hat, &mut w.amg);
                 a.mul_vec(&w.p_hat, &mut w.v);
                 let rv = dot(&w.r_hat, &w.v);
                 let v_norm = norm2(&w.v);
@@ -245,7 +321,7 @@ impl BiCgStab {
                     axpy(alpha, &w.p_hat, x);
                     break;
                 }
-                self.precondition(&w.r, &mut w.s_hat, &mut w.amg);
+                self.precondition(pc, &w.r, &mut w.s_hat, &mut w.amg);
                 a.mul_vec(&w.s_hat, &mut w.t);
                 let tt = dot(&w.t, &w.t);
                 let ts = dot(&w.t, &w.r);

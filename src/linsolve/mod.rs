@@ -16,7 +16,7 @@ pub mod vecops;
 pub mod petsc;
 
 pub use amg::{Amg, MAX_LEVELS as AMG_MAX_LEVELS};
-pub use bicgstab::{BiCgStab, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
+pub use bicgstab::{BiCgStab, AMG_FALLBACK_ITERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{Ilu0, Jacobi, Preconditioner};
 
