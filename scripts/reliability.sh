@@ -150,8 +150,8 @@ fi
   which hold freed memory back on purpose.
 - Fuzzing: the table's runs are the script's short ones. The million-execution campaigns, one
   process per target, are recorded with their commands in `fuzz/README.md`: 1,050,000
-  executions of `case_parser` and at least 10^6 of `c_api`, with no crash, hang or sanitizer
-  report.
+  executions of each target (`case_parser` in 988 s, `c_api` in 6,310 s), with no crash, hang or
+  sanitizer report.
 NOTES
 } >"$doc"
 echo "wrote $doc"
