@@ -1090,25 +1090,19 @@ impl Solver {
                 });
             }
         }
-        // The maxima that choose the next step, over the particles that stay.
-        let mut gone = escaped.iter().peekable();
-        let mut keep = Vec::with_capacity(nf - escaped.len());
-        for i in 0..nf {
-            if gone.peek() == Some(&&i) {
-                gone.next();
-            } else {
-                keep.push(i);
-            }
-        }
-        let v_max = keep
-            .iter()
-            .map(|&i| particles.velocity[i].norm())
+        // The maxima that choose the next step, over the particles that stay (`escaped` is
+        // sorted, and empty unless `remove_escaped_fluid` removed some).
+        let stays = |i: &usize| escaped.binary_search(i).is_err();
+        let v_max = (0..nf)
+            .filter(stays)
+            .map(|i| particles.velocity[i].norm())
             .fold(0.0, Real::max);
-        let a_max = keep
-            .iter()
-            .map(|&i| ((v_new[i] - v_old[i]) / dt).norm())
+        let a_max = (0..nf)
+            .filter(stays)
+            .map(|i| ((v_new[i] - v_old[i]) / dt).norm())
             .fold(0.0, Real::max);
         if !escaped.is_empty() {
+            let keep: Vec<usize> = (0..nf).filter(stays).collect();
             particles.retain_fluid(&keep);
         }
         let nf = particles.n_fluid;

@@ -95,44 +95,26 @@ impl Csr {
 
     /// `y = A x`.
     fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        let rows = |first: usize, out: &mut [f64]| {
-            for (k, yi) in out.iter_mut().enumerate() {
-                let (cols, vals) = self.row(first + k);
-                let mut s = 0.0;
-                for (c, v) in cols.iter().zip(vals) {
-                    s += v * x[*c as usize];
-                }
-                *yi = s;
-            }
-        };
-        if self.nrows < PAR_ROWS {
-            rows(0, y);
-        } else {
-            y.par_chunks_mut(CHUNK_ROWS)
-                .enumerate()
-                .for_each(|(c, out)| rows(c * CHUNK_ROWS, out));
-        }
+        self.product(x, y, false);
     }
 
     /// `y += A x`.
     fn mul_vec_add(&self, x: &[f64], y: &mut [f64]) {
-        let rows = |first: usize, out: &mut [f64]| {
+        self.product(x, y, true);
+    }
+
+    /// `y = A x`, or `y += A x` with `add`; rows in parallel for large matrices.
+    fn product(&self, x: &[f64], y: &mut [f64], add: bool) {
+        par_rows(y, |first, out| {
             for (k, yi) in out.iter_mut().enumerate() {
                 let (cols, vals) = self.row(first + k);
                 let mut s = 0.0;
                 for (c, v) in cols.iter().zip(vals) {
                     s += v * x[*c as usize];
                 }
-                *yi += s;
+                *yi = if add { *yi + s } else { s };
             }
-        };
-        if self.nrows < PAR_ROWS {
-            rows(0, y);
-        } else {
-            y.par_chunks_mut(CHUNK_ROWS)
-                .enumerate()
-                .for_each(|(c, out)| rows(c * CHUNK_ROWS, out));
-        }
+        });
     }
 
     /// The transpose, columns of each row in increasing order.
