@@ -243,6 +243,31 @@ typedef int32_t MdbcPreconditioner;
 #endif // __cplusplus
 
 /**
+ * Values of `MdbcParams::turbulence`.
+ */
+enum MdbcTurbulence
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * No eddy viscosity.
+   */
+  MDBC_TURBULENCE_LAMINAR = 0,
+  /**
+   * The standard k-epsilon model with log-law wall functions.
+   */
+  MDBC_TURBULENCE_K_EPSILON = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum MdbcTurbulence MdbcTurbulence;
+#else
+typedef int32_t MdbcTurbulence;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * A geometry under construction (opaque). Create with `mdbc_geometry_new`, free with
  * `mdbc_geometry_free`. A solver copies what it needs: the geometry may be freed, changed or
  * reused once `mdbc_solver_new` or `mdbc_solver_set_geometry` has returned.
@@ -421,6 +446,19 @@ typedef struct MdbcParams {
    * particle count then falls (query `mdbc_solver_particle_counts` again). Default 0.
    */
   int32_t remove_escaped_fluid;
+  /**
+   * `MDBC_TURBULENCE_LAMINAR` or `MDBC_TURBULENCE_K_EPSILON` (the k-epsilon model of Eq. 5's
+   * eddy viscosity). Default laminar.
+   */
+  int32_t turbulence;
+  /**
+   * Initial turbulent kinetic energy k of the fluid, m^2/s^2 (> 0). Default 1e-6.
+   */
+  double turbulence_k0;
+  /**
+   * Initial dissipation rate epsilon of the fluid, m^2/s^3 (> 0). Default 1e-6.
+   */
+  double turbulence_eps0;
 } MdbcParams;
 
 /**

@@ -12,13 +12,13 @@
 //! restored solver takes exactly the steps the original would have taken (with the same number of
 //! threads: the parallel reductions are deterministic for a given thread count).
 //!
-//! # File format (version 1)
+//! # File format (version 2)
 //! All numbers little-endian; `f64` as their IEEE-754 bits, so every value reads back exactly.
 //!
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `MDBCCKPT` |
-//! | 4 | format version, `u32` (1) |
+//! | 4 | format version, `u32` (2; version 1 files are read too) |
 //! | 8 | payload length `n`, `u64` |
 //! | n | payload |
 //! | 8 | FNV-1a 64-bit hash of everything before it, `u64` |
@@ -29,7 +29,9 @@
 //! JSON, the time, steps, `v_max`, `a_max`, `dt_max` at rest, the domain corners and the up
 //! direction; the particle arrays; the wall data; and an opaque blob for the host's own
 //! bookkeeping ([`Checkpoint::extra`]; the `mdbc-isph` command keeps its frame and probe
-//! counters there).
+//! counters there). Version 2 adds the turbulence arrays `k`, `eps` and `nu_t` after the
+//! surface distances (empty in laminar runs); a version 1 file, written before the k-epsilon
+//! model existed, reads with them empty, the laminar state it ran with.
 //!
 //! ```
 //! use mdbc_isph::checkpoint::{self, Checkpoint};
@@ -59,8 +61,8 @@ use std::path::Path;
 
 /// The first eight bytes of a checkpoint file.
 pub const MAGIC: &[u8; 8] = b"MDBCCKPT";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes (it reads this one and version 1).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Everything a [`Solver`] reads when it takes its next step.
 #[derive(Clone, Debug)]
@@ -330,6 +332,12 @@ fn motion_code(m: WallMotion) -> u8 {
 
 /// Encodes a checkpoint in the format of the [module documentation](self).
 pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
+    encode_version(checkpoint, FORMAT_VERSION)
+}
+
+/// Encodes in format `version` (1 leaves the turbulence arrays out, as files written before
+/// them; kept to test that such files still load).
+fn encode_version(checkpoint: &Checkpoint, version: u32) -> Vec<u8> {
     let s = &checkpoint.state;
     let mut e = Enc(Vec::new());
     e.bytes(env!("CARGO_PKG_VERSION").as_bytes());
@@ -355,6 +363,9 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
         free_surface,
         kernel_sum_ref,
         surface_distance_ref,
+        k,
+        eps,
+        nu_t,
     } = &s.particles;
     e.usize(*n_fluid);
     e.vectors(position);
@@ -364,6 +375,11 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
     e.flags(free_surface);
     e.reals(kernel_sum_ref);
     e.reals(surface_distance_ref);
+    if version >= 2 {
+        e.reals(k);
+        e.reals(eps);
+        e.reals(nu_t);
+    }
     let Boundary {
         walls,
         normal,
@@ -402,7 +418,7 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
     let payload = e.0;
     let mut out = Vec::with_capacity(payload.len() + 28);
     out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(&payload);
     let hash = fnv1a(&out);
@@ -418,9 +434,9 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         return bad("no checkpoint header (magic MDBCCKPT)");
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
+    if version != FORMAT_VERSION && version != 1 {
         return Err(CheckpointError::Format(format!(
-            "format version {version}, this build reads version {FORMAT_VERSION}"
+            "format version {version}, this build reads versions 1 to {FORMAT_VERSION}"
         )));
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
@@ -447,7 +463,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
     let dt_max_default = d.f64("dt_max")?;
     let domain = (d.vector("domain")?, d.vector("domain")?);
     let up = d.vector("up")?;
-    let particles = Particles {
+    let mut particles = Particles {
         n_fluid: d.usize("n_fluid")?,
         position: d.vectors("position")?,
         velocity: d.vectors("velocity")?,
@@ -456,7 +472,13 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         free_surface: d.flags("free_surface")?,
         kernel_sum_ref: d.reals("kernel_sum_ref")?,
         surface_distance_ref: d.reals("surface_distance_ref")?,
+        ..Particles::default()
     };
+    if version >= 2 {
+        particles.k = d.reals("k")?;
+        particles.eps = d.reals("eps")?;
+        particles.nu_t = d.reals("nu_t")?;
+    }
     let walls = d.seq("walls", 22, |d| {
         Ok(WallState {
             id: d.u32("wall id")?,
@@ -519,6 +541,10 @@ fn check_lengths(p: &Particles, b: &Boundary) -> Result<(), CheckpointError> {
         && p.free_surface.len() == nf
         && p.kernel_sum_ref.len() == nf
         && p.surface_distance_ref.len() == nf
+        && (p.k.is_empty() || p.k.len() == nf)
+        && p.eps.len() == p.k.len()
+        && p.nu_t.len() == p.k.len()
+        && p.k.iter().chain(&p.eps).all(|&x| x > 0.0 && x.is_finite())
         && [
             b.normal.len(),
             b.mirror.len(),
@@ -554,4 +580,50 @@ pub fn write(path: &Path, checkpoint: &Checkpoint) -> Result<(), CheckpointError
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     let bytes = std::fs::read(path).map_err(|e| OutputError::new(path, "read", e))?;
     decode(&bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::presets;
+
+    fn solver(turbulence: crate::params::Turbulence) -> Solver {
+        let params = Parameters {
+            dx: 0.05,
+            turbulence,
+            ..Parameters::default()
+        };
+        let mut s = Solver::new(params, &presets::still_tank(1.0, 0.5, 0.7)).unwrap();
+        s.step().unwrap();
+        s
+    }
+
+    #[test]
+    fn version_1_files_load_as_laminar_states() {
+        let s = solver(crate::params::Turbulence::Laminar);
+        let c = Checkpoint::new(s.checkpoint_state());
+        let old = decode(&encode_version(&c, 1)).unwrap();
+        let new = decode(&encode(&c)).unwrap();
+        assert!(old.state.particles.k.is_empty() && old.state.particles.eps.is_empty());
+        assert_eq!(old.state.particles.position, new.state.particles.position);
+        let mut a = solver(crate::params::Turbulence::Laminar);
+        a.restore_state(old.state).unwrap();
+        assert_eq!(
+            a.step().unwrap(),
+            solver(crate::params::Turbulence::Laminar).step().unwrap()
+        );
+    }
+
+    #[test]
+    fn turbulence_arrays_round_trip() {
+        let s = solver(crate::params::Turbulence::KEpsilon);
+        let state = s.checkpoint_state();
+        let back = decode(&encode(&Checkpoint::new(state.clone())))
+            .unwrap()
+            .state;
+        assert_eq!(back.particles.k, state.particles.k);
+        assert_eq!(back.particles.eps, state.particles.eps);
+        assert_eq!(back.particles.nu_t, state.particles.nu_t);
+        assert_eq!(back.particles.k.len(), back.particles.n_fluid);
+    }
 }

@@ -28,6 +28,7 @@ pub mod shifting;
 pub mod solver;
 pub mod timestep;
 pub mod timing;
+pub mod turbulence;
 pub mod validation;
 pub mod waves;
 

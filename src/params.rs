@@ -31,6 +31,17 @@ pub enum PpePreconditioner {
     Amg,
 }
 
+/// Turbulence closure of Eq. 5's eddy viscosity `nu_T`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Turbulence {
+    /// No eddy viscosity (`nu_T = 0`, or a host's model set by `Solver::set_eddy_viscosity`).
+    #[default]
+    Laminar,
+    /// The standard k-epsilon model of Launder & Spalding (1974) in SPH form, with log-law wall
+    /// functions ([`crate::turbulence`]).
+    KEpsilon,
+}
+
 /// Every tunable of the solver, with SI units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -166,6 +177,28 @@ pub struct Parameters {
     /// paper's time step.
     #[serde(default = "default_damping_reference_dt")]
     pub damping_reference_dt: Real,
+    /// Turbulence closure of Eq. 5. Default [`Turbulence::Laminar`], bit for bit the solver
+    /// without the model. With [`Turbulence::KEpsilon`] every fluid particle carries `k` and
+    /// `eps`, starting from `turbulence_k0` and `turbulence_eps0`.
+    #[serde(default)]
+    pub turbulence: Turbulence,
+    /// Initial turbulent kinetic energy `k` of every fluid particle, m^2/s^2 (finite, > 0).
+    /// Default 1e-6 (velocity fluctuations of about 1 mm/s: water at rest).
+    #[serde(default = "default_turbulence_k0")]
+    pub turbulence_k0: Real,
+    /// Initial dissipation rate `eps` of every fluid particle, m^2/s^3 (finite, > 0). Default
+    /// 1e-6: with the default `k`, an initial eddy viscosity `C_mu k^2 / eps` = 9e-8 m^2/s, a
+    /// tenth of water's viscosity, and a turbulent time scale `k / eps` of 1 s.
+    #[serde(default = "default_turbulence_eps0")]
+    pub turbulence_eps0: Real,
+}
+
+fn default_turbulence_k0() -> Real {
+    1e-6
+}
+
+fn default_turbulence_eps0() -> Real {
+    1e-6
 }
 
 fn default_damping_alpha() -> Real {
@@ -223,6 +256,9 @@ impl Default for Parameters {
             damping_zone_end: 0.0,
             damping_alpha: default_damping_alpha(),
             damping_reference_dt: default_damping_reference_dt(),
+            turbulence: Turbulence::Laminar,
+            turbulence_k0: default_turbulence_k0(),
+            turbulence_eps0: default_turbulence_eps0(),
         }
     }
 }
@@ -392,6 +428,22 @@ impl Parameters {
                 self.correction_eigenvalue_floor,
                 "must lie in [0, 1) (dimensionless smallest eigenvalue of the moment matrix)",
             ));
+        }
+        for (name, v, reason) in [
+            (
+                "turbulence_k0",
+                self.turbulence_k0,
+                "must be finite and > 0 (initial k, m^2/s^2)",
+            ),
+            (
+                "turbulence_eps0",
+                self.turbulence_eps0,
+                "must be finite and > 0 (initial epsilon, m^2/s^3)",
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(name, v, reason));
+            }
         }
         Ok(())
     }

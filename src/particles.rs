@@ -36,6 +36,14 @@ pub struct Particles {
     /// Distance to the free surface when `kernel_sum_ref` was taken, in m (`INFINITY` when the
     /// support was not cut by the surface).
     pub surface_distance_ref: Vec<Real>,
+    /// Turbulent kinetic energy `k` of each fluid particle in m^2/s^2 (length `n_fluid` with
+    /// the k-epsilon model, empty when laminar; see [`crate::turbulence`]).
+    pub k: Vec<Real>,
+    /// Dissipation rate `eps` of each fluid particle in m^2/s^3 (as `k`).
+    pub eps: Vec<Real>,
+    /// Eddy viscosity `nu_T` of each fluid particle used by the last step's predictor, in m^2/s
+    /// (as `k`; the initial value before the first step).
+    pub nu_t: Vec<Real>,
 }
 
 impl Particles {
@@ -68,6 +76,10 @@ impl Particles {
     pub fn retain_fluid(&mut self, keep: &[usize]) {
         let nf = self.n_fluid;
         fn apply<T: Copy>(v: &mut Vec<T>, keep: &[usize], nf: usize) {
+            if v.is_empty() {
+                // A per-fluid array that is not in use (turbulence fields of a laminar run).
+                return;
+            }
             let tail = v.len().saturating_sub(nf);
             let mut out: Vec<T> = Vec::with_capacity(keep.len() + tail);
             out.extend(keep.iter().map(|&i| v[i]));
@@ -83,12 +95,18 @@ impl Particles {
         apply(&mut self.free_surface, keep, nf);
         apply(&mut self.kernel_sum_ref, keep, nf);
         apply(&mut self.surface_distance_ref, keep, nf);
+        apply(&mut self.k, keep, nf);
+        apply(&mut self.eps, keep, nf);
+        apply(&mut self.nu_t, keep, nf);
         self.n_fluid = keep.len();
     }
 
     /// Applies a permutation to the fluid particles: new fluid `k` is old fluid `perm[k]`.
     pub fn permute_fluid(&mut self, perm: &[usize]) {
         fn apply<T: Copy>(v: &mut [T], perm: &[usize]) {
+            if v.is_empty() {
+                return;
+            }
             let old: Vec<T> = perm.iter().map(|&i| v[i]).collect();
             v[..perm.len()].copy_from_slice(&old);
         }
@@ -99,5 +117,8 @@ impl Particles {
         apply(&mut self.free_surface, perm);
         apply(&mut self.kernel_sum_ref, perm);
         apply(&mut self.surface_distance_ref, perm);
+        apply(&mut self.k, perm);
+        apply(&mut self.eps, perm);
+        apply(&mut self.nu_t, perm);
     }
 }

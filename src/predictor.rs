@@ -6,8 +6,9 @@ use crate::neighbours::Pairs;
 use crate::operators::laplacian_vector;
 use rayon::prelude::*;
 
-/// Eddy viscosity of each fluid particle in m^2/s: laminar flow has none. A turbulence model
-/// (k-epsilon, Eq. 5's `nu_T`) plugs in here.
+/// Eddy viscosity of each fluid particle in m^2/s: laminar flow has none. A host's own model
+/// plugs in here (`Solver::set_eddy_viscosity`); the built-in k-epsilon model of Eq. 5
+/// (`Parameters::turbulence`, [`crate::turbulence`]) replaces it when switched on.
 pub trait EddyViscosity: Send + Sync {
     /// `nu_T` of fluid particle `i`.
     fn nu_t(&self, i: usize) -> Real;
@@ -24,8 +25,9 @@ impl EddyViscosity for Laminar {
 }
 
 /// Predicted velocities of the fluid particles. `v` holds fluid velocities followed by the dummy
-/// velocities; the effective viscosity of a pair is the mean of the two particles' (dummies take
-/// the fluid particle's own).
+/// velocities; the effective viscosity of particle `i`, `nu + eddy.nu_t(i)`, multiplies its
+/// whole Laplacian (exact for a uniform `nu_T`; see [`predict_variable`] for the pair-mean
+/// form of a varying one).
 #[allow(clippy::too_many_arguments)]
 pub fn predict(
     pairs: &Pairs,
@@ -43,6 +45,38 @@ pub fn predict(
             let nu_e = nu + eddy.nu_t(i);
             let lap = laplacian_vector(pairs, i, volume, eta2, v, &v[i]);
             v[i] + (lap * nu_e + gravity) * dt
+        })
+        .collect()
+}
+
+/// Predicted velocities with a per-particle eddy viscosity `nu_t` (one per fluid particle): the
+/// viscous term `div(nu_E grad v)` by the Morris Laplacian with the effective viscosity of a
+/// pair the mean of the two particles', `nu + (nu_T,i + nu_T,j) / 2`, a dummy neighbour taking
+/// the fluid particle's own `nu_T` (the form of Shao 2006). Used by the k-epsilon model
+/// ([`crate::turbulence`]); [`predict`] keeps the laminar path unchanged.
+#[allow(clippy::too_many_arguments)]
+pub fn predict_variable(
+    pairs: &Pairs,
+    v: &[Vector],
+    nu: Real,
+    nu_t: &[Real],
+    gravity: Vector,
+    volume: Real,
+    eta2: Real,
+    dt: Real,
+) -> Vec<Vector> {
+    let nf = nu_t.len();
+    (0..pairs.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut s = Vector::zeros();
+            for k in pairs.range(i) {
+                let j = pairs.j[k] as usize;
+                let nu_tj = if j < nf { nu_t[j] } else { nu_t[i] };
+                let f = pairs.rij[k].dot(&pairs.gw[k]) / (pairs.r[k] * pairs.r[k] + eta2);
+                s += (v[i] - v[j]) * (f * (nu + 0.5 * (nu_t[i] + nu_tj)));
+            }
+            v[i] + (s * (2.0 * volume) + gravity) * dt
         })
         .collect()
 }

@@ -12,13 +12,14 @@ use crate::math::{Matrix, Real, Vector};
 use crate::mdbc::Boundary;
 use crate::neighbours::{CellGrid, Pairs};
 use crate::operators::{self, CutFraction};
-use crate::params::{ParameterError, Parameters, PpePreconditioner};
+use crate::params::{ParameterError, Parameters, PpePreconditioner, Turbulence};
 use crate::particles::Particles;
 use crate::ppe::{self, NO_ROW};
 use crate::predictor::{self, EddyViscosity, Laminar};
 use crate::shifting;
 use crate::timestep;
 use crate::timing::{Lap, StageTimes};
+use crate::turbulence;
 use rayon::prelude::*;
 
 /// Why a solver could not be built.
@@ -143,6 +144,30 @@ pub struct Fields {
     pub free_surface: Vec<bool>,
 }
 
+/// Turbulence fields of the fluid particles in original order ([`Solver::turbulence_fields`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TurbulenceFields {
+    /// Turbulent kinetic energy in m^2/s^2.
+    pub k: Vec<Real>,
+    /// Dissipation rate in m^2/s^3.
+    pub eps: Vec<Real>,
+    /// Eddy viscosity of the last step in m^2/s.
+    pub nu_t: Vec<Real>,
+}
+
+/// `k`, `eps` and `nu_T` of `n_fluid` particles at the start of a run: the initial values with
+/// the k-epsilon model, empty arrays when laminar.
+fn initial_turbulence(params: &Parameters, n_fluid: usize) -> (Vec<Real>, Vec<Real>, Vec<Real>) {
+    match params.turbulence {
+        Turbulence::Laminar => (Vec::new(), Vec::new(), Vec::new()),
+        Turbulence::KEpsilon => {
+            let (k0, e0) = (params.turbulence_k0, params.turbulence_eps0);
+            let nu_t0 = turbulence::eddy_viscosity(k0, e0, 0.0, Real::INFINITY);
+            (vec![k0; n_fluid], vec![e0; n_fluid], vec![nu_t0; n_fluid])
+        }
+    }
+}
+
 /// An ISPH solver with mDBC walls.
 pub struct Solver {
     params: Parameters,
@@ -210,6 +235,7 @@ impl Solver {
         let mut position = generated.fluid.clone();
         position.extend(generated.dummies.iter().map(|d| d.position));
         let n = position.len();
+        let (k, eps, nu_t) = initial_turbulence(&params, n_fluid);
         let particles = Particles {
             n_fluid,
             velocity: vec![Vector::zeros(); n],
@@ -219,6 +245,9 @@ impl Solver {
             kernel_sum_ref: vec![1.0; n_fluid],
             surface_distance_ref: vec![Real::INFINITY; n_fluid],
             position,
+            k,
+            eps,
+            nu_t,
         };
         let boundary = Boundary::new(generated, walls, up);
         let kernel = WendlandC2::new(params.h());
@@ -339,7 +368,9 @@ impl Solver {
         self.linear = solver;
     }
 
-    /// Replaces the eddy-viscosity model (laminar by default).
+    /// Replaces the eddy-viscosity model (laminar by default). With
+    /// `Parameters::turbulence` = k-epsilon the built-in model's `nu_T` is used instead and a
+    /// model set here is ignored.
     pub fn set_eddy_viscosity(&mut self, model: Box<dyn EddyViscosity>) {
         self.eddy = model;
     }
@@ -438,6 +469,23 @@ impl Solver {
                 .map(|&i| i < p.n_fluid && p.free_surface[i])
                 .collect(),
         }
+    }
+
+    /// Turbulence fields of the k-epsilon model in original order (by id, fluid particles only,
+    /// as the fluid part of [`Solver::fields`]): `k` in m^2/s^2, `eps` in m^2/s^3 and the eddy
+    /// viscosity `nu_T` of the last step in m^2/s. `None` in laminar runs.
+    pub fn turbulence_fields(&self) -> Option<TurbulenceFields> {
+        let p = &self.particles;
+        if p.k.len() != p.n_fluid || self.params.turbulence == Turbulence::Laminar {
+            return None;
+        }
+        let mut order: Vec<usize> = (0..p.n_fluid).collect();
+        order.sort_unstable_by_key(|&i| p.id[i]);
+        Some(TurbulenceFields {
+            k: order.iter().map(|&i| p.k[i]).collect(),
+            eps: order.iter().map(|&i| p.eps[i]).collect(),
+            nu_t: order.iter().map(|&i| p.nu_t[i]).collect(),
+        })
     }
 
     /// Pressure at a point in Pa, by a Shepard average over the fluid and active dummy particles
@@ -717,17 +765,63 @@ impl Solver {
         v_n[nf..].copy_from_slice(&v_dummy);
         times.walls += lap.split();
 
+        // 4b. Turbulence (k-epsilon): nu_T^n for the predictor, k and eps to n+1.
+        let nu_t = if prm.turbulence == Turbulence::KEpsilon {
+            if particles.k.len() != nf || particles.eps.len() != nf {
+                // A state without turbulence fields (restored from a laminar one): start afresh.
+                (particles.k, particles.eps, particles.nu_t) = initial_turbulence(&prm, nf);
+            }
+            let update = turbulence::advance(
+                &turbulence::Inputs {
+                    pairs,
+                    mirror_pairs: &mirror_pairs,
+                    correction: &snap.correction,
+                    velocity: &v_n,
+                    position: &particles.position,
+                    boundary,
+                    n_fluid: nf,
+                    nu: prm.nu,
+                    volume,
+                    eta2,
+                    dx: prm.dx,
+                    h,
+                    dt,
+                },
+                &particles.k,
+                &particles.eps,
+            );
+            particles.k = update.k;
+            particles.eps = update.eps;
+            particles.nu_t = update.nu_t;
+            Some(&particles.nu_t)
+        } else {
+            None
+        };
+        times.turbulence += lap.split();
+
         // 5. Predictor (Eq. 5).
-        let v_star_fluid = predictor::predict(
-            pairs,
-            &v_n,
-            prm.nu,
-            self.eddy.as_ref(),
-            prm.gravity,
-            volume,
-            eta2,
-            dt,
-        );
+        let v_star_fluid = match nu_t {
+            Some(nu_t) => predictor::predict_variable(
+                pairs,
+                &v_n,
+                prm.nu,
+                nu_t,
+                prm.gravity,
+                volume,
+                eta2,
+                dt,
+            ),
+            None => predictor::predict(
+                pairs,
+                &v_n,
+                prm.nu,
+                self.eddy.as_ref(),
+                prm.gravity,
+                volume,
+                eta2,
+                dt,
+            ),
+        };
         // 6. Divergence of v*: the dummies carry the fluid's predicted velocity extended from
         // their mirror points, so the source sees the predicted field itself; the wall condition
         // on the normal velocity enters through the dummy rows (Eq. 19).
@@ -1060,6 +1154,15 @@ impl Solver {
                     id,
                     time,
                 });
+            }
+            if let (Some(k), Some(e)) = (particles.k.get(i), particles.eps.get(i)) {
+                if !(k.is_finite() && e.is_finite()) {
+                    return Err(StepError::NonFinite {
+                        what: "turbulence (k or eps)",
+                        id,
+                        time,
+                    });
+                }
             }
             let (lo, hi) = self.domain;
             if r.x < lo.x || r.y < lo.y || r.x > hi.x || r.y > hi.y {

@@ -17,6 +17,9 @@ pub struct StageTimes {
     /// mDBC: dummy activity (C_van), mirror-point and dummy velocities, edge-point velocities
     /// (C_cut) and mirror interpolation weights.
     pub walls: Duration,
+    /// The k-epsilon model (`crate::turbulence`): strain rates, eddy viscosity, the update of
+    /// `k` and `eps` (zero in laminar runs).
+    pub turbulence: Duration,
     /// Predictor (Eq. 5), divergence of v* and the volume error.
     pub predictor: Duration,
     /// Assembly of the PPE, over every solve of the step.
@@ -34,11 +37,12 @@ pub struct StageTimes {
 
 impl StageTimes {
     /// The stages with their names, in the order of the step.
-    pub fn stages(&self) -> [(&'static str, Duration); 9] {
+    pub fn stages(&self) -> [(&'static str, Duration); 10] {
         [
             ("neighbours", self.neighbours),
             ("operators", self.operators),
             ("walls", self.walls),
+            ("turbulence", self.turbulence),
             ("predictor", self.predictor),
             ("assembly", self.assembly),
             ("solve", self.solve),
@@ -59,6 +63,7 @@ impl StageTimes {
         self.neighbours += o.neighbours;
         self.operators += o.operators;
         self.walls += o.walls;
+        self.turbulence += o.turbulence;
         self.predictor += o.predictor;
         self.assembly += o.assembly;
         self.solve += o.solve;
@@ -105,6 +110,6 @@ mod tests {
         assert_eq!(b.steps, 4);
         assert_eq!(b.solve, ms(10));
         assert_eq!(b.total(), ms(16));
-        assert_eq!(a.stages()[5], ("solve", ms(5)));
+        assert_eq!(a.stages()[6], ("solve", ms(5)));
     }
 }

@@ -51,6 +51,8 @@ module mdbc_isph
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_JACOBI = 0
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_ILU0 = 1
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_AMG = 2
+  integer(c_int32_t), parameter, public :: MDBC_TURBULENCE_LAMINAR = 0
+  integer(c_int32_t), parameter, public :: MDBC_TURBULENCE_K_EPSILON = 1
 
   !> Every tunable of the solver (MdbcParams; the header documents each field and its default).
   !> Get the defaults from mdbc_default_params(), then change fields.
@@ -92,6 +94,9 @@ module mdbc_isph
     real(c_double) :: damping_alpha
     real(c_double) :: damping_reference_dt
     integer(c_int32_t) :: remove_escaped_fluid
+    integer(c_int32_t) :: turbulence
+    real(c_double) :: turbulence_k0
+    real(c_double) :: turbulence_eps0
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

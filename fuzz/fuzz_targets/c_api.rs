@@ -457,7 +457,7 @@ fn step_call(
 fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
     let v = real(u);
     let i = int(u);
-    match u.int_in_range(0..=37u8).unwrap_or(0) {
+    match u.int_in_range(0..=40u8).unwrap_or(0) {
         0 => p.dx = v,
         1 => p.h_over_dx = v,
         2 => p.n_layers = i,
@@ -495,6 +495,9 @@ fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
         34 => p.damping_alpha = v,
         35 => p.damping_reference_dt = v,
         36 => p.remove_escaped_fluid = i,
+        37 => p.turbulence = i,
+        38 => p.turbulence_k0 = v,
+        39 => p.turbulence_eps0 = v,
         _ => *p = default_params(),
     }
     // A wide kernel makes every particle a neighbour of hundreds: slow steps, nothing new.

@@ -25,6 +25,7 @@ const KEYS: &[&str] = &[
     "parameters.dt",
     "parameters.gravity",
     "parameters.ppe_preconditioner",
+    "parameters.turbulence",
     "walls.0.points",
     "walls.0.id",
     "walls.0.fluid_side",

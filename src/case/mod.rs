@@ -39,7 +39,7 @@ pub mod run;
 
 use crate::geometry::{self, FluidRegion, FluidSide, Geometry, Wall, WallCondition, WallMotion};
 use crate::math::{Real, Vector};
-use crate::params::{Parameters, PpePreconditioner, TimeStepping};
+use crate::params::{Parameters, PpePreconditioner, TimeStepping, Turbulence};
 use crate::probes::{Component, NamedProbe, Probe};
 use crate::solver::Solver;
 use serde::{Deserialize, Serialize};
@@ -104,6 +104,17 @@ pub enum CasePreconditioner {
     Amg,
 }
 
+/// Turbulence closure (`turbulence = "laminar"` or `"k-epsilon"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CaseTurbulence {
+    /// No eddy viscosity.
+    #[serde(rename = "laminar")]
+    Laminar,
+    /// The standard k-epsilon model.
+    #[serde(rename = "k-epsilon")]
+    KEpsilon,
+}
+
 /// Every field of [`Parameters`], flat, with its defaults (see `Parameters` for the meaning of
 /// each; the time stepping is spread over `time_stepping`, `cfl`, `dt_max` and `dt`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -146,6 +157,9 @@ pub struct CaseParameters {
     pub damping_alpha: Real,
     pub damping_reference_dt: Real,
     pub remove_escaped_fluid: bool,
+    pub turbulence: CaseTurbulence,
+    pub turbulence_k0: Real,
+    pub turbulence_eps0: Real,
 }
 
 impl Default for CaseParameters {
@@ -199,6 +213,9 @@ impl CaseParameters {
             damping_alpha,
             damping_reference_dt,
             remove_escaped_fluid,
+            turbulence,
+            turbulence_k0,
+            turbulence_eps0,
         } = p.clone();
         Self {
             dx,
@@ -241,6 +258,12 @@ impl CaseParameters {
             damping_alpha,
             damping_reference_dt,
             remove_escaped_fluid,
+            turbulence: match turbulence {
+                Turbulence::Laminar => CaseTurbulence::Laminar,
+                Turbulence::KEpsilon => CaseTurbulence::KEpsilon,
+            },
+            turbulence_k0,
+            turbulence_eps0,
         }
     }
 
@@ -313,6 +336,12 @@ impl CaseParameters {
             damping_alpha: self.damping_alpha,
             damping_reference_dt: self.damping_reference_dt,
             remove_escaped_fluid: self.remove_escaped_fluid,
+            turbulence: match self.turbulence {
+                CaseTurbulence::Laminar => Turbulence::Laminar,
+                CaseTurbulence::KEpsilon => Turbulence::KEpsilon,
+            },
+            turbulence_k0: self.turbulence_k0,
+            turbulence_eps0: self.turbulence_eps0,
         };
         p.validate().map_err(|e| {
             // `time_stepping.cfl` and friends are flat keys in the case file.

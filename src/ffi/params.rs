@@ -8,7 +8,7 @@
 use super::ptr::{bad_enum, flag, out};
 use super::status::{Failure, MdbcStatus};
 use crate::math::Vector;
-use crate::params::{Parameters, PpePreconditioner, TimeStepping};
+use crate::params::{Parameters, PpePreconditioner, TimeStepping, Turbulence};
 
 /// Values of `MdbcParams::time_stepping`.
 #[repr(i32)]
@@ -30,6 +30,16 @@ pub enum MdbcPreconditioner {
     Ilu0 = 1,
     /// Smoothed-aggregation algebraic multigrid (one V-cycle per application).
     Amg = 2,
+}
+
+/// Values of `MdbcParams::turbulence`.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MdbcTurbulence {
+    /// No eddy viscosity.
+    Laminar = 0,
+    /// The standard k-epsilon model with log-law wall functions.
+    KEpsilon = 1,
 }
 
 /// Every tunable of the solver, SI units. Fill it with `mdbc_params_init`, then change fields.
@@ -123,6 +133,13 @@ pub struct MdbcParams {
     /// Remove fluid particles that leave the domain instead of failing the step (0/1); the
     /// particle count then falls (query `mdbc_solver_particle_counts` again). Default 0.
     pub remove_escaped_fluid: i32,
+    /// `MDBC_TURBULENCE_LAMINAR` or `MDBC_TURBULENCE_K_EPSILON` (the k-epsilon model of Eq. 5's
+    /// eddy viscosity). Default laminar.
+    pub turbulence: i32,
+    /// Initial turbulent kinetic energy k of the fluid, m^2/s^2 (> 0). Default 1e-6.
+    pub turbulence_k0: f64,
+    /// Initial dissipation rate epsilon of the fluid, m^2/s^3 (> 0). Default 1e-6.
+    pub turbulence_eps0: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -190,6 +207,12 @@ impl From<&Parameters> for MdbcParams {
             damping_alpha: p.damping_alpha,
             damping_reference_dt: p.damping_reference_dt,
             remove_escaped_fluid: p.remove_escaped_fluid.into(),
+            turbulence: match p.turbulence {
+                Turbulence::Laminar => MdbcTurbulence::Laminar,
+                Turbulence::KEpsilon => MdbcTurbulence::KEpsilon,
+            } as i32,
+            turbulence_k0: p.turbulence_k0,
+            turbulence_eps0: p.turbulence_eps0,
         }
     }
 }
@@ -221,6 +244,17 @@ impl MdbcParams {
                     "params.ppe_preconditioner",
                     x,
                     "MDBC_PRECONDITIONER_JACOBI (0), MDBC_PRECONDITIONER_ILU0 (1) or MDBC_PRECONDITIONER_AMG (2)",
+                ))
+            }
+        };
+        let turbulence = match self.turbulence {
+            x if x == MdbcTurbulence::Laminar as i32 => Turbulence::Laminar,
+            x if x == MdbcTurbulence::KEpsilon as i32 => Turbulence::KEpsilon,
+            x => {
+                return Err(bad_enum(
+                    "params.turbulence",
+                    x,
+                    "MDBC_TURBULENCE_LAMINAR (0) or MDBC_TURBULENCE_K_EPSILON (1)",
                 ))
             }
         };
@@ -267,6 +301,9 @@ impl MdbcParams {
             damping_alpha: self.damping_alpha,
             damping_reference_dt: self.damping_reference_dt,
             remove_escaped_fluid: flag(self.remove_escaped_fluid, "params.remove_escaped_fluid")?,
+            turbulence,
+            turbulence_k0: self.turbulence_k0,
+            turbulence_eps0: self.turbulence_eps0,
             ..Parameters::default()
         };
         p.validate()
