@@ -9,8 +9,22 @@
 //!   second (L = 3 m, H = 0.1 m) 0.0841 m instead of 0.0976 m.
 //! - Paddle velocity (Eq. 24): `v = 0.5 S omega sin(omega t)`, here multiplied by a ramp `r(t)`
 //!   rising smoothly from 0 to 1 so that the paddle starts without a jolt.
+//!
+//! Beyond linear theory, for the analysis of wave runs:
+//!
+//! - [`stream_function`]: steady nonlinear regular waves by the Fourier-approximation method
+//!   (Rienecker & Fenton 1981, Fenton 1988), with Stokes' first or second definition of the
+//!   current (the second is the closed flume, with its return current);
+//! - [`analysis`]: wave height and period from a gauge record (zero up-crossings, first-harmonic
+//!   fit) and the two-gauge incident/reflected separation of Goda & Suzuki (1976);
+//! - [`loads`]: quasi-static wave pressures on a vertical wall by Goda's (2000) and Sainflou's
+//!   formulas, with the breakwater of Didier et al. (2014).
 
 use crate::math::Real;
+
+pub mod analysis;
+pub mod loads;
+pub mod stream_function;
 
 /// Standard gravity used by the wave-maker helpers when none is given, m/s².
 pub const G: Real = 9.81;

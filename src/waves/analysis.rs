@@ -1,0 +1,397 @@
+//! Wave height and period from gauge records, and the separation of incident and reflected
+//! regular waves from two gauges.
+//!
+//! Every function takes the sample times `t` (s, strictly increasing, not necessarily uniform)
+//! and the surface elevations (m) as slices of equal length. A sample that is not finite (a dry
+//! gauge, a missing value) is skipped: it takes no part in a least-squares fit, and a wave whose
+//! record holds such a sample is left out of the zero up-crossing statistics.
+
+use super::{positive, WaveError};
+use crate::math::Real;
+use std::f64::consts::PI;
+
+fn check_times(t: &[Real], series: &[&[Real]]) -> Result<(), WaveError> {
+    for (i, s) in series.iter().enumerate() {
+        if s.len() != t.len() {
+            return Err(WaveError(format!(
+                "series {i} has {} samples but there are {} times",
+                s.len(),
+                t.len()
+            )));
+        }
+    }
+    if let Some(i) = t.iter().position(|v| !v.is_finite()) {
+        return Err(WaveError(format!("time {i} is not finite")));
+    }
+    if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
+        return Err(WaveError(format!(
+            "times must increase: t[{i}] = {} after t[{}] = {}",
+            t[i],
+            i - 1,
+            t[i - 1]
+        )));
+    }
+    Ok(())
+}
+
+/// One wave between two successive zero up-crossings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IndividualWave {
+    /// Time of the up-crossing that starts the wave, s (linear interpolation between samples).
+    pub start: Real,
+    /// Period: the time to the next up-crossing, s.
+    pub period: Real,
+    /// Height: the highest crest minus the lowest trough between the two crossings, m (each
+    /// extremum refined by the parabola through the extreme sample and its two neighbours).
+    pub height: Real,
+}
+
+/// Zero up-crossing statistics of a record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ZeroCrossing {
+    /// Mean of the finite samples, m: the level the crossings are counted about.
+    pub mean_level: Real,
+    /// The complete waves found, in order (those with a non-finite sample left out).
+    pub waves: Vec<IndividualWave>,
+    /// Mean height of [`ZeroCrossing::waves`], m.
+    pub mean_height: Real,
+    /// Mean period of [`ZeroCrossing::waves`], s.
+    pub mean_period: Real,
+}
+
+/// Zero up-crossing analysis of the elevation record `eta` (m) at times `t` (s): the waves between
+/// successive up-crossings of the mean level (the mean of the finite samples over the whole
+/// record, so pass the window of interest) and their mean height and period. Only complete waves
+/// count: the part before the first and after the last up-crossing is ignored, as is a wave with
+/// a non-finite sample. Heights are limited by the sampling: with the parabolic refinement of the
+/// extrema, a sinusoid sampled 20 times a period loses under 0.1 % of its height.
+///
+/// # Errors
+///
+/// Lengths that differ, times that are not finite or do not increase, fewer than two finite
+/// samples, or no complete wave in the record.
+pub fn zero_up_crossing(t: &[Real], eta: &[Real]) -> Result<ZeroCrossing, WaveError> {
+    check_times(t, &[eta])?;
+    let finite: Vec<Real> = eta.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.len() < 2 {
+        return Err(WaveError("fewer than two finite samples".into()));
+    }
+    let mean = finite.iter().sum::<Real>() / finite.len() as Real;
+    let e: Vec<Real> = eta.iter().map(|v| v - mean).collect();
+    // Up-crossings between samples i and i + 1, both finite: e[i] < 0 <= e[i + 1].
+    let mut crossings: Vec<(usize, Real)> = Vec::new();
+    for i in 0..e.len().saturating_sub(1) {
+        let (a, b) = (e[i], e[i + 1]);
+        if a.is_finite() && b.is_finite() && a < 0.0 && b >= 0.0 {
+            let s = a / (a - b);
+            crossings.push((i, t[i] + s * (t[i + 1] - t[i])));
+        }
+    }
+    let mut waves = Vec::new();
+    for pair in crossings.windows(2) {
+        let (i0, t0) = pair[0];
+        let (i1, t1) = pair[1];
+        let range = i0..=i1 + 1;
+        if e[range.clone()].iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let (mut imax, mut imin) = (i0, i0);
+        for i in range {
+            if e[i] > e[imax] {
+                imax = i;
+            }
+            if e[i] < e[imin] {
+                imin = i;
+            }
+        }
+        let crest = refine_extremum(t, &e, imax, i0, i1 + 1);
+        let trough = refine_extremum(t, &e, imin, i0, i1 + 1);
+        waves.push(IndividualWave {
+            start: t0,
+            period: t1 - t0,
+            height: crest - trough,
+        });
+    }
+    if waves.is_empty() {
+        return Err(WaveError(
+            "no complete wave (two up-crossings with finite samples between) in the record".into(),
+        ));
+    }
+    let nw = waves.len() as Real;
+    Ok(ZeroCrossing {
+        mean_level: mean,
+        mean_height: waves.iter().map(|w| w.height).sum::<Real>() / nw,
+        mean_period: waves.iter().map(|w| w.period).sum::<Real>() / nw,
+        waves,
+    })
+}
+
+/// The extremum of the parabola through samples `i - 1, i, i + 1` (when all three lie within
+/// `lo..=hi`), else the sample value itself.
+fn refine_extremum(t: &[Real], e: &[Real], i: usize, lo: usize, hi: usize) -> Real {
+    if i == 0 || i <= lo || i >= hi || i + 1 >= e.len() {
+        return e[i];
+    }
+    let (x0, x2) = (t[i - 1] - t[i], t[i + 1] - t[i]);
+    let (y0, y1, y2) = (e[i - 1], e[i], e[i + 1]);
+    // Parabola y = a x^2 + b x + y1 through the three points (the middle one at x = 0).
+    let d = x0 * x2 * (x0 - x2);
+    if d == 0.0 {
+        return y1;
+    }
+    let a = (x2 * (y0 - y1) - x0 * (y2 - y1)) / d;
+    let b = (x0 * x0 * (y2 - y1) - x2 * x2 * (y0 - y1)) / d;
+    if a == 0.0 {
+        return y1;
+    }
+    let xv = -b / (2.0 * a);
+    if xv < x0 || xv > x2 {
+        return y1;
+    }
+    y1 - b * b / (4.0 * a)
+}
+
+/// A least-squares fit `eta = mean + a cos(omega t) + b sin(omega t)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HarmonicFit {
+    /// Period of the fit, s.
+    pub period: Real,
+    /// Mean level, m.
+    pub mean: Real,
+    /// Coefficient of `cos(omega t)`, m.
+    pub cos: Real,
+    /// Coefficient of `sin(omega t)`, m.
+    pub sin: Real,
+    /// Amplitude `sqrt(a^2 + b^2)`, m.
+    pub amplitude: Real,
+    /// Height of the first harmonic, `2 x amplitude`, m.
+    pub height: Real,
+    /// Root-mean-square of the residual over the samples used, m.
+    pub residual_rms: Real,
+    /// Number of (finite) samples used.
+    pub samples: usize,
+}
+
+/// Least-squares fit of the first harmonic at the given period (s) to the elevation record `eta`
+/// (m) at times `t` (s), skipping non-finite samples; the wave height is twice the fitted
+/// amplitude. The higher harmonics of a nonlinear wave do not bias the fit over a whole number
+/// of periods (they are orthogonal to it); over a window that is not, they bias it by at most
+/// their amplitude times about one over the number of periods in the window.
+///
+/// # Errors
+///
+/// Lengths that differ, bad times or period, fewer than three finite samples, or samples that
+/// do not determine the fit (e.g. all at the same phase).
+pub fn harmonic_fit(t: &[Real], eta: &[Real], period: Real) -> Result<HarmonicFit, WaveError> {
+    check_times(t, &[eta])?;
+    positive("period", period)?;
+    let omega = 2.0 * PI / period;
+    // Normal equations in the basis (1, cos, sin), shifted to the window's first time for
+    // accuracy; the phase is then moved back to t = 0.
+    let t0 = t.first().copied().unwrap_or(0.0);
+    let mut m = [[0.0; 3]; 3];
+    let mut r = [0.0; 3];
+    let mut n = 0;
+    for (&ti, &ei) in t.iter().zip(eta) {
+        if !ei.is_finite() {
+            continue;
+        }
+        let ph = omega * (ti - t0);
+        let f = [1.0, ph.cos(), ph.sin()];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += f[i] * f[j];
+            }
+            r[i] += f[i] * ei;
+        }
+        n += 1;
+    }
+    if n < 3 {
+        return Err(WaveError(format!(
+            "a harmonic fit needs at least three finite samples, got {n}"
+        )));
+    }
+    let x = solve3(m, r).ok_or_else(|| {
+        WaveError("the samples do not determine a harmonic fit (too short or one phase)".into())
+    })?;
+    let mut ss = 0.0;
+    for (&ti, &ei) in t.iter().zip(eta) {
+        if ei.is_finite() {
+            let ph = omega * (ti - t0);
+            let v = x[0] + x[1] * ph.cos() + x[2] * ph.sin();
+            ss += (ei - v) * (ei - v);
+        }
+    }
+    // a cos(w (t - t0)) + b sin(w (t - t0)) = A cos(w t) + B sin(w t)
+    let (c0, s0) = ((omega * t0).cos(), (omega * t0).sin());
+    let a = x[1] * c0 - x[2] * s0;
+    let b = x[1] * s0 + x[2] * c0;
+    let amplitude = a.hypot(b);
+    Ok(HarmonicFit {
+        period,
+        mean: x[0],
+        cos: a,
+        sin: b,
+        amplitude,
+        height: 2.0 * amplitude,
+        residual_rms: (ss / n as Real).sqrt(),
+        samples: n,
+    })
+}
+
+/// Solves a 3x3 system by Gaussian elimination with partial pivoting; `None` when it is
+/// (numerically) singular.
+fn solve3(mut m: [[Real; 3]; 3], mut r: [Real; 3]) -> Option<[Real; 3]> {
+    let scale = m
+        .iter()
+        .flat_map(|row| row.iter())
+        .fold(0.0 as Real, |a, &b| a.max(b.abs()));
+    if !(scale > 0.0) || !scale.is_finite() {
+        return None;
+    }
+    for col in 0..3 {
+        let p = (col..3).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if m[p][col].abs() <= 1e-10 * scale {
+            return None;
+        }
+        m.swap(col, p);
+        r.swap(col, p);
+        for row in col + 1..3 {
+            let f = m[row][col] / m[col][col];
+            let pivot = m[col];
+            for (a, b) in m[row].iter_mut().zip(pivot).skip(col) {
+                *a -= f * b;
+            }
+            r[row] -= f * r[col];
+        }
+    }
+    let mut x = [0.0; 3];
+    for row in (0..3).rev() {
+        let mut s = r[row];
+        for k in row + 1..3 {
+            s -= m[row][k] * x[k];
+        }
+        x[row] = s / m[row][row];
+    }
+    Some(x)
+}
+
+/// Incident and reflected waves separated from two gauges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reflection {
+    /// Amplitude of the incident wave (travelling towards +x), m.
+    pub incident_amplitude: Real,
+    /// Amplitude of the reflected wave (travelling towards -x), m.
+    pub reflected_amplitude: Real,
+    /// Reflection coefficient `Kr = a_R / a_I`.
+    pub kr: Real,
+    /// Phase of the incident wave at gauge 1, rad: `eta_I = a_I cos(k (x - x1) - omega t +
+    /// phase)`.
+    pub incident_phase: Real,
+    /// Phase of the reflected wave at gauge 1, rad: `eta_R = a_R cos(k (x - x1) + omega t -
+    /// phase)`.
+    pub reflected_phase: Real,
+    /// `dx / L`, the gauge spacing in wavelengths.
+    pub spacing_over_wavelength: Real,
+}
+
+/// The two-gauge separation of Goda & Suzuki (1976), "Estimation of incident and reflected
+/// waves in random wave experiments", Proc. 15th ICCE, for regular waves of one period: the first
+/// harmonic of each record is fitted by least squares at `period` (s) ([`harmonic_fit`], skipping
+/// non-finite samples), and with complex amplitudes `Z_n` (`eta_n = Re[Z_n e^{-i omega t}]`) the
+/// incident and reflected waves `Z_1 = Z_I + Z_R`, `Z_2 = Z_I e^{i k dx} + Z_R e^{-i k dx}` give
+/// `Z_I = (Z_2 - Z_1 e^{-i k dx}) / (2 i sin k dx)` and `Z_R = (Z_1 e^{i k dx} - Z_2) / (2 i
+/// sin k dx)`. Gauge 2 stands `dx` (m) beyond gauge 1 in the direction of the incident waves; `k`
+/// (1/m) is their wave number (from [`super::wave_number`] or a nonlinear theory).
+///
+/// The method divides by `sin(k dx)`: it fails when `dx` is a multiple of `L / 2`, and noise is
+/// amplified by `1 / (2 |sin k dx|)`. Goda & Suzuki recommend `0.05 < dx / L < 0.45`; spacings
+/// within `0.05 L` of a multiple of `L / 2` (where `|sin k dx| < sin(0.1 pi) = 0.31`) are
+/// refused. Higher harmonics of nonlinear waves (bound, not free) are left out by the fit.
+///
+/// # Errors
+///
+/// As [`harmonic_fit`], a `dx` or `k` that is not finite and positive, or a spacing within
+/// `0.05 L` of a multiple of `L / 2`.
+pub fn goda_suzuki(
+    t: &[Real],
+    eta1: &[Real],
+    eta2: &[Real],
+    dx: Real,
+    k: Real,
+    period: Real,
+) -> Result<Reflection, WaveError> {
+    check_times(t, &[eta1, eta2])?;
+    positive("gauge spacing", dx)?;
+    positive("wave number", k)?;
+    positive("period", period)?;
+    let ratio = dx * k / (2.0 * PI);
+    let frac = (2.0 * ratio).fract() / 2.0; // dx / L modulo 1/2
+    if !(0.05..=0.45).contains(&frac) {
+        return Err(WaveError(format!(
+            "gauge spacing dx / L = {ratio:.4} lies within 0.05 of a multiple of 1/2: the \
+             two-gauge separation is ill-conditioned there (Goda & Suzuki: 0.05 < dx / L < 0.45)"
+        )));
+    }
+    // Use only the times where both gauges have a finite sample, so that both fits see the
+    // same window.
+    let both: Vec<usize> = (0..t.len())
+        .filter(|&i| eta1[i].is_finite() && eta2[i].is_finite())
+        .collect();
+    let tt: Vec<Real> = both.iter().map(|&i| t[i]).collect();
+    let e1: Vec<Real> = both.iter().map(|&i| eta1[i]).collect();
+    let e2: Vec<Real> = both.iter().map(|&i| eta2[i]).collect();
+    let f1 = harmonic_fit(&tt, &e1, period)?;
+    let f2 = harmonic_fit(&tt, &e2, period)?;
+    // Complex arithmetic by hand: (re, im).
+    let z1 = (f1.cos, f1.sin);
+    let z2 = (f2.cos, f2.sin);
+    let kd = k * dx;
+    let (c, s) = (kd.cos(), kd.sin());
+    let mul = |a: (Real, Real), b: (Real, Real)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+    let sub = |a: (Real, Real), b: (Real, Real)| (a.0 - b.0, a.1 - b.1);
+    // divide by 2 i s: (x + i y) / (2 i s) = (y - i x) / (2 s)
+    let div2is = |a: (Real, Real)| (a.1 / (2.0 * s), -a.0 / (2.0 * s));
+    let zi = div2is(sub(z2, mul(z1, (c, -s))));
+    let zr = div2is(sub(mul(z1, (c, s)), z2));
+    let ai = zi.0.hypot(zi.1);
+    let ar = zr.0.hypot(zr.1);
+    if !(ai > 0.0) {
+        return Err(WaveError("no incident wave in the records".into()));
+    }
+    Ok(Reflection {
+        incident_amplitude: ai,
+        reflected_amplitude: ar,
+        kr: ar / ai,
+        incident_phase: zi.1.atan2(zi.0),
+        reflected_phase: zr.1.atan2(zr.0),
+        spacing_over_wavelength: ratio,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solve3_solves_and_detects_singular() {
+        let m = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
+        let x = solve3(m, [3.0, 5.0, 5.0]).unwrap();
+        for (xi, e) in x.iter().zip([1.0, 1.0, 1.0]) {
+            assert!((xi - e).abs() < 1e-14);
+        }
+        assert!(solve3(
+            [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
+            [1.0; 3]
+        )
+        .is_none());
+    }
+
+    #[test]
+    fn parabola_refines_a_sampled_peak() {
+        let t: Vec<Real> = (0..5).map(|i| i as Real * 0.1).collect();
+        let e: Vec<Real> = t.iter().map(|x| 1.0 - (x - 0.17) * (x - 0.17)).collect();
+        let v = refine_extremum(&t, &e, 2, 0, 4);
+        assert!((v - 1.0).abs() < 1e-14, "{v}");
+    }
+}
