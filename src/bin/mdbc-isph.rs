@@ -40,6 +40,12 @@ SUBCOMMANDS:
                   and writes DIR/report.md with nRMSE per probe against the measurements of
                   data/lobovsky2014 and PNG plots; --band reads the sensor-2 percentile band
                   file (not shipped); --report-only reuses DIR/probes.csv of an earlier run.
+                  `validate wave-train CASE.toml --out DIR [--report-only] [run options]`: runs
+                  a wave-train case (cases/wave_train_h005.toml, ...) and writes DIR/report.md:
+                  wave height and period at the gauges against the wave maker's target, the
+                  height lost, the reflection coefficient (Goda & Suzuki), and the velocity and
+                  pressure profiles under the third crest and trough against stream-function
+                  theory, with PNG plots.
     still-water   Water at rest, 1.0 m wide and 0.5 m deep, in a 0.7 m high tank: the built-in
                   cases/still_water.toml (dx = 0.01 m, 5 s, a frame every 0.1 s). Probes:
                   p_bottom (pressure at (0.5, 0)), eta_mid (surface elevation at x = 0.5).
@@ -168,9 +174,12 @@ fn validate_command(args: &[String]) -> Result<(), CliError> {
             "validate needs a case name: `validate dambreak --out DIR`".into(),
         ));
     };
+    if case == "wave-train" {
+        return validate_wave_train(rest);
+    }
     if case != "dambreak" {
         return Err(CliError::Usage(format!(
-            "unknown validation case `{case}` (known: dambreak)"
+            "unknown validation case `{case}` (known: dambreak, wave-train)"
         )));
     }
     let mut run_args = Vec::new();
@@ -219,6 +228,49 @@ fn validate_command(args: &[String]) -> Result<(), CliError> {
     let summary =
         mdbc_isph::validation::write_report(&out.join("probes.csv"), band.as_deref(), &out)
             .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
+    println!("report: {}", summary.report.display());
+    ran
+}
+
+/// `validate wave-train CASE.toml --out DIR [--report-only] [run options]`: runs a wave-train
+/// case, then writes `DIR/report.md` and the plots comparing it with its wave maker's target
+/// and the stream-function theory. The report reads the case as run (`DIR/case.toml`, with the
+/// overrides applied), so `--report-only` needs no case path.
+fn validate_wave_train(args: &[String]) -> Result<(), CliError> {
+    let report_only = args.iter().any(|a| a == "--report-only");
+    let run_args: Vec<String> = args
+        .iter()
+        .filter(|a| *a != "--report-only")
+        .cloned()
+        .collect();
+    let mut out = None;
+    let mut it = run_args.iter();
+    while let Some(a) = it.next() {
+        if a == "--out" {
+            out = it.next().cloned();
+        } else if let Some(v) = a.strip_prefix("--out=") {
+            out = Some(v.to_string());
+        }
+    }
+    let out =
+        PathBuf::from(out.ok_or_else(|| CliError::Usage("option `--out` is required".into()))?);
+    let ran = if report_only {
+        Ok(())
+    } else {
+        run_command(None, &run_args)
+    };
+    if let Err(CliError::Usage(m)) = ran {
+        return Err(CliError::Usage(m));
+    }
+    let case_path = out.join(mdbc_isph::case::run::CASE_FILE);
+    let (case, _) = Case::load(&case_path, &[])
+        .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
+    let summary = mdbc_isph::validation::wave_train::write_wave_train_report(
+        &case,
+        &out.join("probes.csv"),
+        &out,
+    )
+    .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
     println!("report: {}", summary.report.display());
     ran
 }

@@ -9,6 +9,9 @@
 //! - [`plot`]: PNG line charts (no system fonts needed).
 //! - [`report`]: reads `probes.csv`, compares every probe, and writes the plots and `report.md`
 //!   ([`write_report`]).
+//! - [`wave_train`]: regular wave trains (the paper's section 4.2) against the wave maker's
+//!   target and the stream-function theory: heights, periods, reflection, profiles
+//!   ([`wave_train::write_wave_train_report`]).
 //!
 //! Everything is compared in the paper's non-dimensional form, with `d` = [`D`] = 0.3 m the
 //! initial water depth: time `t sqrt(g/d)`, pressure `p / (rho g d)`, water level `h / d` and
@@ -19,6 +22,7 @@ pub mod lobovsky;
 pub mod nrmse;
 pub mod plot;
 pub mod report;
+pub mod wave_train;
 
 pub use report::{write_report, write_report_with, ReportOptions, Summary};
 
@@ -75,6 +79,9 @@ pub enum ValidationError {
         /// What went wrong.
         message: String,
     },
+    /// The case does not hold what the comparison needs, or its probe log lacks a column.
+    #[error("{0}")]
+    Case(String),
     /// An output file could not be written.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),

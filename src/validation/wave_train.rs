@@ -1,0 +1,772 @@
+//! Validation of regular wave trains (the paper's section 4.2) from a run's `probes.csv` and the
+//! case it ran: wave height and period at the gauges against the wave maker's target, the height
+//! lost along the channel, the reflection the damping zone leaves (two-gauge method of Goda &
+//! Suzuki), and the horizontal velocity, total and dynamic pressure (Eq. 28) under a crest and a
+//! trough against the stream-function theory of the same wave in a closed flume.
+//!
+//! What the case must hold (the shipped `cases/wave_train_h005.toml` and `wave_train_h010.toml`
+//! do): a `piston` motion (its target height, depth and period are the reference; the paddle is
+//! assumed to stand at x = 0 and make waves towards +x), `elevation` probes (the gauges), and for
+//! the profiles `velocity` probes of the x component and `pressure` probes at one x, with an
+//! `elevation` probe at that x.
+//!
+//! - **Analysis window** of a gauge at x: from `ramp + x / c_g + 2 T` (the wave maker's ramp, the
+//!   time the front of the wave group needs to get there at the linear group velocity `c_g`, and
+//!   two more periods for the front to pass) to the end of the record. Heights and periods are
+//!   the zero up-crossing means over the complete waves in the window; the first-harmonic height
+//!   of a least-squares fit at the target period is given beside them.
+//! - **Height lost**: the zero up-crossing height at the first gauge less that at the last gauge
+//!   before the damping zone, over the first.
+//! - **Reflection**: of the gauge pairs before the damping zone whose spacing lies between 0.05
+//!   and 0.45 wavelengths, the one closest to a quarter wavelength, over the window both share.
+//! - **Profiles**: at the profile's gauge, the crest of the third complete wave in its window and
+//!   the trough that follows it (the probe row where that gauge's elevation is highest, lowest);
+//!   each probe point in the water at that row against the stream-function wave (Fenton's Fourier
+//!   method, Stokes' second definition of the celerity: no net flux, the closed flume's return
+//!   current) at its crest or trough phase. The dynamic pressure of the run is Eq. 28 with the
+//!   gauge's elevation at that row: `p - rho g (eta - z)`.
+
+use super::plot::{draw_png, Chart, Curve, Style};
+use super::report::ProbeTable;
+use super::ValidationError;
+use crate::case::{Case, CaseProbe};
+use crate::math::Real;
+use crate::probes::Component;
+use crate::waves::analysis::{goda_suzuki, harmonic_fit, zero_up_crossing, Reflection};
+use crate::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
+use crate::waves::{PistonWaveMaker, G};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Water density of the comparison, kg/m³ (the solver's).
+const RHO: Real = 1000.0;
+
+/// Fourier terms of the stream-function solution: 24 resolves waves of these steepnesses to
+/// well under 0.1 % (the wave-theory tests check convergence with the order).
+const STREAM_FUNCTION_ORDER: usize = 24;
+
+/// A wave gauge of the case.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gauge {
+    /// Probe (column) name.
+    pub name: String,
+    /// Position along the channel, m.
+    pub x: Real,
+}
+
+/// The profile probes at one x.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileSetup {
+    /// Position along the channel, m.
+    pub x: Real,
+    /// The gauge at that x (for the crest and trough times and Eq. 28's `eta`).
+    pub gauge: String,
+    /// Horizontal-velocity probes: height above the floor (m) and column name, lowest first.
+    pub velocity: Vec<(Real, String)>,
+    /// Pressure probes: height above the floor (m) and column name, lowest first.
+    pub pressure: Vec<(Real, String)>,
+}
+
+/// What a wave-train validation compares, read from the case.
+#[derive(Clone, Debug)]
+pub struct WaveTrainSetup {
+    /// Case name.
+    pub name: String,
+    /// The wave maker (target height, depth, period, linear wavelength, ramp).
+    pub maker: PistonWaveMaker,
+    /// Start of the damping zone, m (`None`: no zone).
+    pub damping_start: Option<Real>,
+    /// The gauges, by increasing x.
+    pub gauges: Vec<Gauge>,
+    /// The profile probes, when the case has them.
+    pub profile: Option<ProfileSetup>,
+}
+
+impl WaveTrainSetup {
+    /// Reads the setup from a case (see the module documentation for what it must hold).
+    ///
+    /// # Errors
+    ///
+    /// No `piston` motion, a bad one, or no `elevation` probe.
+    pub fn from_case(case: &Case) -> Result<Self, ValidationError> {
+        let bad = |m: String| ValidationError::Case(m);
+        let maker = case
+            .motions
+            .iter()
+            .find_map(|m| m.piston().transpose())
+            .ok_or_else(|| {
+                bad("the case has no `piston` motion to take the target wave from".into())
+            })?
+            .map_err(|e| bad(format!("the piston motion: {e}")))?;
+        let params = case
+            .parameters()
+            .map_err(|e| bad(format!("the parameters: {e}")))?;
+        let damping_start = (params.damping_zone_end > params.damping_zone_start)
+            .then_some(params.damping_zone_start);
+        let mut gauges: Vec<Gauge> = case
+            .probes
+            .iter()
+            .filter_map(|p| match p {
+                CaseProbe::Elevation { name, x } => Some(Gauge {
+                    name: name.clone(),
+                    x: *x,
+                }),
+                _ => None,
+            })
+            .collect();
+        if gauges.is_empty() {
+            return Err(bad("the case has no `elevation` probe (wave gauge)".into()));
+        }
+        gauges.sort_by(|a, b| a.x.total_cmp(&b.x));
+        let profile = profile_setup(case, &gauges);
+        Ok(Self {
+            name: case.name.clone(),
+            maker,
+            damping_start,
+            gauges,
+            profile,
+        })
+    }
+
+    /// Start of the analysis window of a gauge at `x`, s (module documentation).
+    pub fn window_start(&self, x: Real) -> Real {
+        let m = &self.maker;
+        let kd = m.k * m.depth;
+        let c = m.omega / m.k;
+        let cg = 0.5 * c * (1.0 + 2.0 * kd / (2.0 * kd).sinh());
+        m.ramp + x.max(0.0) / cg + 2.0 * m.period()
+    }
+
+    /// True when a gauge at `x` lies before the damping zone.
+    fn before_damping(&self, x: Real) -> bool {
+        self.damping_start.is_none_or(|s| x < s)
+    }
+}
+
+/// The profile probes: the x with the most x-velocity probes that also has a gauge.
+fn profile_setup(case: &Case, gauges: &[Gauge]) -> Option<ProfileSetup> {
+    let same = |a: Real, b: Real| (a - b).abs() < 1e-9;
+    let mut best: Option<ProfileSetup> = None;
+    for g in gauges {
+        let mut velocity: Vec<(Real, String)> = Vec::new();
+        let mut pressure: Vec<(Real, String)> = Vec::new();
+        for p in &case.probes {
+            match p {
+                CaseProbe::Velocity {
+                    name,
+                    point,
+                    component: Component::X,
+                } if same(point[0], g.x) => velocity.push((point[1], name.clone())),
+                CaseProbe::Pressure { name, point, .. } if same(point[0], g.x) => {
+                    pressure.push((point[1], name.clone()))
+                }
+                _ => {}
+            }
+        }
+        if velocity.is_empty() && pressure.is_empty() {
+            continue;
+        }
+        velocity.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pressure.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let n = velocity.len() + pressure.len();
+        if best
+            .as_ref()
+            .is_none_or(|b| n > b.velocity.len() + b.pressure.len())
+        {
+            best = Some(ProfileSetup {
+                x: g.x,
+                gauge: g.name.clone(),
+                velocity,
+                pressure,
+            });
+        }
+    }
+    best
+}
+
+/// Wave statistics at one gauge.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaugeResult {
+    /// The gauge.
+    pub gauge: Gauge,
+    /// The analysis window, s.
+    pub window: (Real, Real),
+    /// Complete waves in the window.
+    pub waves: usize,
+    /// Mean zero up-crossing height, m.
+    pub height: Real,
+    /// Mean zero up-crossing period, s.
+    pub period: Real,
+    /// First-harmonic height at the target period, m.
+    pub harmonic_height: Real,
+    /// Mean level in the window less the still-water depth, m.
+    pub mean_level: Real,
+}
+
+impl GaugeResult {
+    /// Height error relative to the target `h`.
+    pub fn height_error(&self, h: Real) -> Real {
+        self.height / h - 1.0
+    }
+
+    /// Period error relative to the target `t`.
+    pub fn period_error(&self, t: Real) -> Real {
+        self.period / t - 1.0
+    }
+}
+
+/// One profile (a crest or a trough) against the theory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileResult {
+    /// Time of the row, s.
+    pub t: Real,
+    /// The gauge's surface height above the floor at that time, m.
+    pub eta: Real,
+    /// Heights (m) and values of the run and the theory: horizontal velocity, m/s.
+    pub velocity: Vec<(Real, Real, Real)>,
+    /// Total pressure, Pa.
+    pub pressure: Vec<(Real, Real, Real)>,
+    /// Dynamic pressure (Eq. 28), Pa.
+    pub dynamic_pressure: Vec<(Real, Real, Real)>,
+}
+
+/// Root-mean-square difference of the run against the theory over the points, `None` for none.
+pub fn rmse(points: &[(Real, Real, Real)]) -> Option<Real> {
+    if points.is_empty() {
+        return None;
+    }
+    let s: Real = points.iter().map(|(_, a, b)| (a - b) * (a - b)).sum();
+    Some((s / points.len() as Real).sqrt())
+}
+
+/// Everything a wave-train validation found.
+#[derive(Clone, Debug)]
+pub struct WaveTrainSummary {
+    /// The setup compared.
+    pub setup: WaveTrainSetup,
+    /// The stream-function wave of the target height and period.
+    pub theory: StreamFunctionWave,
+    /// Per gauge, by increasing x; `None` where the record has no complete wave in its window.
+    pub gauges: Vec<(Gauge, Option<GaugeResult>)>,
+    /// Height lost from the first to the last gauge before the damping zone: (first, last,
+    /// fraction lost).
+    pub height_lost: Option<(String, String, Real)>,
+    /// The two gauges and the separation, or why there is none.
+    pub reflection: Result<(String, String, Reflection), String>,
+    /// Under the third crest and trough: (crest, trough), or why there is none.
+    pub profiles: Result<(ProfileResult, ProfileResult), String>,
+    /// The report written.
+    pub report: PathBuf,
+}
+
+/// The part of a column inside `[a, b]`: times and values.
+fn window(t: &[Real], v: &[Real], (a, b): (Real, Real)) -> (Vec<Real>, Vec<Real>) {
+    t.iter()
+        .zip(v)
+        .filter(|(t, _)| **t >= a && **t <= b)
+        .map(|(t, v)| (*t, *v))
+        .unzip()
+}
+
+fn column<'a>(table: &'a ProbeTable, name: &str) -> Result<&'a [Real], ValidationError> {
+    table
+        .column(name)
+        .ok_or_else(|| ValidationError::Case(format!("probes.csv has no column `{name}`")))
+}
+
+fn gauge_result(
+    setup: &WaveTrainSetup,
+    table: &ProbeTable,
+    g: &Gauge,
+) -> Result<Option<GaugeResult>, ValidationError> {
+    let end = table.t.last().copied().unwrap_or(0.0);
+    let w = (setup.window_start(g.x), end);
+    let (t, v) = window(&table.t, column(table, &g.name)?, w);
+    let Ok(zc) = zero_up_crossing(&t, &v) else {
+        return Ok(None);
+    };
+    let harmonic = harmonic_fit(&t, &v, setup.maker.period())
+        .map(|f| f.height)
+        .unwrap_or(Real::NAN);
+    Ok(Some(GaugeResult {
+        gauge: g.clone(),
+        window: w,
+        waves: zc.waves.len(),
+        height: zc.mean_height,
+        period: zc.mean_period,
+        harmonic_height: harmonic,
+        mean_level: zc.mean_level - setup.maker.depth,
+    }))
+}
+
+fn reflection(
+    setup: &WaveTrainSetup,
+    table: &ProbeTable,
+    theory: &StreamFunctionWave,
+) -> Result<Result<(String, String, Reflection), String>, ValidationError> {
+    let l = theory.wavelength;
+    let usable: Vec<&Gauge> = setup
+        .gauges
+        .iter()
+        .filter(|g| setup.before_damping(g.x))
+        .collect();
+    let mut best: Option<(&Gauge, &Gauge, Real)> = None;
+    for (i, a) in usable.iter().enumerate() {
+        for b in &usable[i + 1..] {
+            let r = (b.x - a.x) / l;
+            if (0.05..=0.45).contains(&r)
+                && best.is_none_or(|(_, _, s)| (r - 0.25).abs() < (s - 0.25).abs())
+            {
+                best = Some((a, b, r));
+            }
+        }
+    }
+    let Some((a, b, _)) = best else {
+        return Ok(Err(
+            "no two gauges before the damping zone are 0.05-0.45 wavelengths apart".into(),
+        ));
+    };
+    let end = table.t.last().copied().unwrap_or(0.0);
+    let w = (setup.window_start(b.x), end);
+    let (t, va) = window(&table.t, column(table, &a.name)?, w);
+    let (_, vb) = window(&table.t, column(table, &b.name)?, w);
+    Ok(
+        goda_suzuki(&t, &va, &vb, b.x - a.x, theory.k, setup.maker.period())
+            .map(|r| (a.name.clone(), b.name.clone(), r))
+            .map_err(|e| e.to_string()),
+    )
+}
+
+/// The profile at row `row` against the theory at phase `x - c t = phase` (0: crest, L/2:
+/// trough).
+fn profile_at(
+    profile: &ProfileSetup,
+    table: &ProbeTable,
+    row: usize,
+    theory: &StreamFunctionWave,
+    phase: Real,
+) -> Result<ProfileResult, ValidationError> {
+    let eta = column(table, &profile.gauge)?[row];
+    let surface = theory.surface_height(phase, 0.0);
+    let wet = |z: Real, v: Real| v.is_finite() && z < eta && z < surface;
+    let mut velocity = Vec::new();
+    for (z, name) in &profile.velocity {
+        let v = column(table, name)?[row];
+        if wet(*z, v) {
+            velocity.push((*z, v, theory.velocity(phase, *z, 0.0).0));
+        }
+    }
+    let mut pressure = Vec::new();
+    let mut dynamic_pressure = Vec::new();
+    for (z, name) in &profile.pressure {
+        let p = column(table, name)?[row];
+        if wet(*z, p) {
+            pressure.push((*z, p, theory.pressure(phase, *z, 0.0, RHO)));
+            dynamic_pressure.push((
+                *z,
+                p - RHO * theory.g * (eta - z),
+                theory.dynamic_pressure(phase, *z, 0.0, RHO),
+            ));
+        }
+    }
+    Ok(ProfileResult {
+        t: table.t[row],
+        eta,
+        velocity,
+        pressure,
+        dynamic_pressure,
+    })
+}
+
+fn profiles(
+    setup: &WaveTrainSetup,
+    table: &ProbeTable,
+    theory: &StreamFunctionWave,
+) -> Result<Result<(ProfileResult, ProfileResult), String>, ValidationError> {
+    let Some(profile) = &setup.profile else {
+        return Ok(Err("the case has no profile probes".into()));
+    };
+    let eta = column(table, &profile.gauge)?;
+    let end = table.t.last().copied().unwrap_or(0.0);
+    let (t0, _) = (setup.window_start(profile.x), end);
+    let (t, v) = window(&table.t, eta, (t0, end));
+    let Ok(zc) = zero_up_crossing(&t, &v) else {
+        return Ok(Err(format!(
+            "no complete wave at `{}` after t = {t0:.2} s",
+            profile.gauge
+        )));
+    };
+    let Some(wave) = zc.waves.get(2) else {
+        return Ok(Err(format!(
+            "fewer than three complete waves at `{}` after t = {t0:.2} s",
+            profile.gauge
+        )));
+    };
+    let (a, b) = (wave.start, wave.start + wave.period);
+    let rows: Vec<usize> = (0..table.t.len())
+        .filter(|&i| table.t[i] >= a && table.t[i] <= b && eta[i].is_finite())
+        .collect();
+    let crest = rows
+        .iter()
+        .copied()
+        .max_by(|&i, &j| eta[i].total_cmp(&eta[j]));
+    let Some(crest) = crest else {
+        return Ok(Err("the third wave has no finite sample".into()));
+    };
+    // The trough that follows the crest: the lowest sample from the crest to the end of the
+    // wave (an up-crossing wave rises, crests, falls and troughs before the next up-crossing).
+    let trough = rows
+        .iter()
+        .copied()
+        .filter(|&i| i > crest)
+        .min_by(|&i, &j| eta[i].total_cmp(&eta[j]));
+    let Some(trough) = trough else {
+        return Ok(Err("the third wave has no trough after its crest".into()));
+    };
+    Ok(Ok((
+        profile_at(profile, table, crest, theory, 0.0)?,
+        profile_at(profile, table, trough, theory, 0.5 * theory.wavelength)?,
+    )))
+}
+
+/// Compares the run in `run_dir` (its `probes.csv`) with the case's target wave and writes
+/// `out_dir/report.md` and the plots `eta_<gauge>.png`, `profile_u.png`, `profile_p.png` and
+/// `profile_pdyn.png`.
+///
+/// # Errors
+///
+/// A case without a piston or gauges, a probe log that cannot be read or lacks a column, a
+/// stream-function solution that fails, or a file that cannot be written.
+pub fn write_wave_train_report(
+    case: &Case,
+    probes_csv: &Path,
+    out_dir: &Path,
+) -> Result<WaveTrainSummary, ValidationError> {
+    let setup = WaveTrainSetup::from_case(case)?;
+    let table = ProbeTable::read(probes_csv)?;
+    let m = &setup.maker;
+    let theory = StreamFunctionWave::new(
+        m.depth,
+        m.height,
+        m.period(),
+        G,
+        CurrentCriterion::MassTransport(0.0),
+        STREAM_FUNCTION_ORDER,
+    )
+    .map_err(|e| ValidationError::Case(format!("the stream-function wave: {e}")))?;
+    let mut gauges = Vec::new();
+    for g in &setup.gauges {
+        gauges.push((g.clone(), gauge_result(&setup, &table, g)?));
+    }
+    let before: Vec<&GaugeResult> = gauges
+        .iter()
+        .filter_map(|(_, r)| r.as_ref())
+        .filter(|r| setup.before_damping(r.gauge.x))
+        .collect();
+    let height_lost = match (before.first(), before.last()) {
+        (Some(a), Some(b)) if b.gauge.x > a.gauge.x => Some((
+            a.gauge.name.clone(),
+            b.gauge.name.clone(),
+            1.0 - b.height / a.height,
+        )),
+        _ => None,
+    };
+    let reflection = reflection(&setup, &table, &theory)?;
+    let profiles = profiles(&setup, &table, &theory)?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| crate::output::OutputError::new(out_dir, "create directory", e))?;
+    let report = out_dir.join("report.md");
+    let mut summary = WaveTrainSummary {
+        setup,
+        theory,
+        gauges,
+        height_lost,
+        reflection,
+        profiles,
+        report: report.clone(),
+    };
+    draw_plots(&summary, &table, out_dir)?;
+    let text = markdown(&summary, probes_csv, &table);
+    crate::output::write_atomic(&report, text.as_bytes())?;
+    summary.report = report;
+    Ok(summary)
+}
+
+fn draw_plots(
+    s: &WaveTrainSummary,
+    table: &ProbeTable,
+    out_dir: &Path,
+) -> Result<(), ValidationError> {
+    let d = s.setup.maker.depth;
+    for (g, r) in &s.gauges {
+        let eta: Vec<Real> = column(table, &g.name)?.iter().map(|v| v - d).collect();
+        let mut curves = vec![Curve {
+            label: "simulated".into(),
+            t: &table.t,
+            v: &eta,
+            style: Style::Simulated,
+        }];
+        // The stream-function elevation, phase-fitted to the run's first harmonic over the
+        // analysis window, drawn over that window.
+        let (tw, theory) = match r {
+            Some(r) => phase_fitted(s, table, g, r)?,
+            None => (Vec::new(), Vec::new()),
+        };
+        if !tw.is_empty() {
+            curves.push(Curve {
+                label: "stream function (target H, T), phase-fitted".into(),
+                t: &tw,
+                v: &theory,
+                style: Style::Measured,
+            });
+        }
+        draw_png(
+            &out_dir.join(format!("eta_{}.png", g.name)),
+            &Chart {
+                title: format!("{}: surface elevation at x = {} m", g.name, g.x),
+                x_label: "t (s)".into(),
+                y_label: "eta (m)".into(),
+                x_range: None,
+                curves,
+                area: None,
+            },
+        )?;
+    }
+    if let Ok((crest, trough)) = &s.profiles {
+        let pick = |p: &ProfileResult, which: usize| -> [Vec<Real>; 3] {
+            let pts = match which {
+                0 => &p.velocity,
+                1 => &p.pressure,
+                _ => &p.dynamic_pressure,
+            };
+            [
+                pts.iter().map(|x| x.0).collect(),
+                pts.iter().map(|x| x.1).collect(),
+                pts.iter().map(|x| x.2).collect(),
+            ]
+        };
+        for (which, file, label) in [
+            (0, "profile_u.png", "horizontal velocity u (m/s)"),
+            (1, "profile_p.png", "total pressure p (Pa)"),
+            (2, "profile_pdyn.png", "dynamic pressure p_dyn (Pa, Eq. 28)"),
+        ] {
+            let c = pick(crest, which);
+            let t = pick(trough, which);
+            draw_png(
+                &out_dir.join(file),
+                &Chart {
+                    title: format!("{label} under the third crest and trough"),
+                    x_label: "height above the floor z (m)".into(),
+                    y_label: label.into(),
+                    x_range: None,
+                    curves: vec![
+                        Curve {
+                            label: "crest, stream function".into(),
+                            t: &c[0],
+                            v: &c[2],
+                            style: Style::Measured,
+                        },
+                        Curve {
+                            label: "crest, simulated".into(),
+                            t: &c[0],
+                            v: &c[1],
+                            style: Style::Simulated,
+                        },
+                        Curve {
+                            label: "trough, stream function".into(),
+                            t: &t[0],
+                            v: &t[2],
+                            style: Style::OtherMeasured,
+                        },
+                        Curve {
+                            label: "trough, simulated".into(),
+                            t: &t[0],
+                            v: &t[1],
+                            style: Style::Points,
+                        },
+                    ],
+                    area: None,
+                },
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The theory's elevation over a gauge's window, its phase set by the run's first harmonic.
+fn phase_fitted(
+    s: &WaveTrainSummary,
+    table: &ProbeTable,
+    g: &Gauge,
+    r: &GaugeResult,
+) -> Result<(Vec<Real>, Vec<Real>), ValidationError> {
+    let (t, v) = window(&table.t, column(table, &g.name)?, r.window);
+    let Ok(fit) = harmonic_fit(&t, &v, s.setup.maker.period()) else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    // eta_1 = a cos(w t) + b sin(w t) = A cos(w (t - t_c)): crests at t_c = atan2(b, a) / w.
+    let w = 2.0 * std::f64::consts::PI / fit.period;
+    let t_c = fit.sin.atan2(fit.cos) / w;
+    let c = s.theory.celerity;
+    let eta = t
+        .iter()
+        .map(|&ti| s.theory.elevation(-c * (ti - t_c), 0.0))
+        .collect();
+    Ok((t, eta))
+}
+
+fn pct(x: Real) -> String {
+    format!("{:+.1} %", 100.0 * x)
+}
+
+fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> String {
+    let m = &s.setup.maker;
+    let th = &s.theory;
+    let mut o = String::new();
+    let _ = writeln!(o, "# Wave-train validation: {}\n", s.setup.name);
+    let _ = writeln!(
+        o,
+        "From `{}` ({} rows, to t = {:.2} s).\n",
+        probes_csv.display(),
+        table.t.len(),
+        table.t.last().copied().unwrap_or(0.0)
+    );
+    let _ = writeln!(
+        o,
+        "Target (piston wave maker, linear theory): H = {} m, T = {:.4} s, L = {:.4} m, d = {} m, \
+         stroke {:.4} m, ramp {} s. Stream function (order {}, closed flume: no net flux): \
+         L = {:.4} m, c = {:.4} m/s, crest {:+.4} m, trough {:+.4} m, return current {:.4} m/s.\n",
+        m.height,
+        m.period(),
+        m.wavelength(),
+        m.depth,
+        m.stroke,
+        m.ramp,
+        th.order,
+        th.wavelength,
+        th.celerity,
+        th.crest_elevation(),
+        th.trough_elevation(),
+        th.eulerian_current,
+    );
+    let _ = writeln!(o, "## Gauges\n");
+    let _ = writeln!(
+        o,
+        "Zero up-crossing means over the complete waves from the window's start to the end of \
+         the record; the targets are 5 % in height and 1 % in period.\n"
+    );
+    let _ = writeln!(
+        o,
+        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | first-harmonic H (m) | mean level (m) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    for (g, r) in &s.gauges {
+        match r {
+            Some(r) => {
+                let _ = writeln!(
+                    o,
+                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {:+.4} |",
+                    g.name,
+                    g.x,
+                    r.window.0,
+                    r.window.1,
+                    r.waves,
+                    r.height,
+                    pct(r.height_error(m.height)),
+                    r.period,
+                    pct(r.period_error(m.period())),
+                    r.harmonic_height,
+                    r.mean_level
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    o,
+                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - |",
+                    g.name,
+                    g.x,
+                    s.setup.window_start(g.x)
+                );
+            }
+        }
+    }
+    let _ = writeln!(o);
+    match &s.height_lost {
+        Some((a, b, f)) => {
+            let _ = writeln!(o, "Height lost from `{a}` to `{b}`: {}.\n", pct(*f));
+        }
+        None => {
+            let _ = writeln!(o, "Height lost: fewer than two gauges with waves.\n");
+        }
+    }
+    let _ = writeln!(o, "## Reflection (Goda & Suzuki, two gauges)\n");
+    match &s.reflection {
+        Ok((a, b, r)) => {
+            let _ = writeln!(
+                o,
+                "`{a}` and `{b}` ({:.3} L apart): incident amplitude {:.4} m, reflected {:.4} m, \
+                 Kr = {:.3}.\n",
+                r.spacing_over_wavelength, r.incident_amplitude, r.reflected_amplitude, r.kr
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(o, "Not computed: {e}.\n");
+        }
+    }
+    let _ = writeln!(o, "## Profiles under the third crest and trough\n");
+    match &s.profiles {
+        Ok((crest, trough)) => {
+            let _ = writeln!(
+                o,
+                "At the profile gauge, the crest at t = {:.3} s (surface {:.4} m above the floor, \
+                 theory {:.4} m) and the trough at t = {:.3} s (surface {:.4} m, theory {:.4} m). \
+                 RMSE of the run against the stream function over the probe points in the water:\n",
+                crest.t,
+                crest.eta,
+                m.depth + th.crest_elevation(),
+                trough.t,
+                trough.eta,
+                m.depth + th.trough_elevation()
+            );
+            let _ = writeln!(
+                o,
+                "| quantity | crest RMSE | trough RMSE | points (crest, trough) |"
+            );
+            let _ = writeln!(o, "|---|---|---|---|");
+            let f = |x: Option<Real>, scale: Real, unit: &str| {
+                x.map_or("-".to_string(), |v| format!("{:.4} {unit}", v * scale))
+            };
+            for (label, c, t, scale, unit) in [
+                ("u", &crest.velocity, &trough.velocity, 1.0, "m/s"),
+                ("p_tot", &crest.pressure, &trough.pressure, 1e-3, "kPa"),
+                (
+                    "p_dyn",
+                    &crest.dynamic_pressure,
+                    &trough.dynamic_pressure,
+                    1e-3,
+                    "kPa",
+                ),
+            ] {
+                let _ = writeln!(
+                    o,
+                    "| {label} | {} | {} | {}, {} |",
+                    f(rmse(c), scale, unit),
+                    f(rmse(t), scale, unit),
+                    c.len(),
+                    t.len()
+                );
+            }
+            let _ = writeln!(
+                o,
+                "\n![u](profile_u.png)\n![p](profile_p.png)\n![p_dyn](profile_pdyn.png)\n"
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(o, "Not computed: {e}.\n");
+        }
+    }
+    for (g, _) in &s.gauges {
+        let _ = writeln!(o, "![{0}](eta_{0}.png)", g.name);
+    }
+    o
+}
