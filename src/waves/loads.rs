@@ -3,15 +3,16 @@
 //! al. (2014) (the paper's section 4.3, `cases/breakwater_d0266.toml` and `_d0300.toml`).
 //!
 //! Heights `y` are measured up from the flume floor at the toe of the mound (the project's
-//! coordinates: floor at `y = 0`, still water at `y = h`); pressures are in Pa.
+//! coordinates: floor at `y = 0`, still water at `y = h`); pressures are in Pa. Goda (2000):
+//! Y. Goda, Random Seas and Design of Maritime Structures, 2nd ed., World Scientific.
 //!
 //! Which applies:
 //!
-//! - **Sainflou** (1928), in the simplified form of Goda (2000, section 4.2.2): the standing wave
-//!   formed by the full reflection of non-breaking regular waves from a wall that rises from a
+//! - **Sainflou** (1928), in the simplified form given by Goda (2000, chapter 4): the standing
+//!   wave formed by the full reflection of non-breaking regular waves from a wall that rises from a
 //!   flat bed of depth `h`. It is the theory for a wall in deep enough water (conventionally
 //!   `h > 2 H`) with no mound that makes the waves break; on a high mound it underestimates.
-//! - **Goda** (1974; 2000, section 4.2.1): the design formula for upright breakwaters on a rubble
+//! - **Goda** (1974; 2000, chapter 4): the design formula for upright breakwaters on a rubble
 //!   mound, calibrated on laboratory and prototype data, covering standing, breaking and broken
 //!   waves (through `alpha2`, the effect of the mound). Here without the impulsive-pressure
 //!   coefficient `alpha_I` of Takahashi et al. (1994), which would replace `alpha2` by
@@ -149,7 +150,7 @@ pub struct GodaPressure {
     pub wall_top: Real,
 }
 
-/// Goda's formula (Goda 2000, Eq. 4.5-4.9) for regular waves of height `height` (m, Goda's
+/// Goda's formula (Goda 2000, chapter 4) for regular waves of height `height` (m, Goda's
 /// `H_max`; for regular laboratory waves the wave height itself) and period `period` (s)
 /// approaching at angle `beta` (rad, 0 for normal incidence) the wall of `breakwater`, in water
 /// of density `rho` (kg/m³) under gravity `g`; the modification factors `lambda1 = lambda2 = 1`
@@ -245,7 +246,7 @@ impl GodaPressure {
     }
 }
 
-/// Sainflou's pressures on a wall in a standing wave (simplified form, Goda 2000 Eq. 4.1-4.4).
+/// Sainflou's pressures on a wall in a standing wave (simplified form, as in Goda 2000, chapter 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SainflouPressure {
     /// Linear wavelength `L` at the depth `h`, m.
@@ -325,7 +326,8 @@ impl SainflouPressure {
     }
 
     /// Wave pressure (Pa) under the crest: [`SainflouPressure::total_pressure_crest`] less the
-    /// still-water hydrostatic pressure `rho g max(h - y, 0)`; `p1` at still water, `p2` at the bed.
+    /// still-water hydrostatic pressure `rho g max(h - y, 0)`; `p1` at still water, `p2` at the
+    /// bed.
     pub fn pressure_crest(&self, y: Real) -> Real {
         self.total_pressure_crest(y) - self.rho_g * (self.h - y).max(0.0)
     }

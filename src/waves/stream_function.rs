@@ -378,18 +378,30 @@ impl StreamFunctionWave {
             z[IETA + n + 1] = 0.5 * hh * ub / k0.tanh();
             z
         };
-        let mut prev: Option<DVector<Real>> = None;
-        let mut last: Option<DVector<Real>> = None;
+        // Height stepping: (height, solution) of the last two converged steps; a step that fails
+        // is halved (up to six times) before giving up.
+        let mut prev: Option<(Real, DVector<Real>)> = None;
+        let mut last: Option<(Real, DVector<Real>)> = None;
         let mut fraction = 0.0;
-        for step in 1..=steps {
-            let hh = h * step as Real / steps as Real;
+        let mut dh = h / steps as Real;
+        let mut halvings = 0;
+        loop {
+            let h_last = last.as_ref().map_or(0.0, |l| l.0);
+            if h_last >= h {
+                break;
+            }
+            let hh = if h - h_last <= 1.000001 * dh {
+                h
+            } else {
+                h_last + dh
+            };
             sys.h = hh;
             let start = match (&prev, &last) {
-                (Some(p), Some(l)) => 2.0 * l - p,
-                (None, Some(l)) => {
+                (Some((hp, p)), Some((hl, l))) => l + (l - p) * ((hh - hl) / (hl - hp)),
+                (None, Some((hl, l))) => {
                     // scale the wave part of the last solution up to the new height
                     let mut z = l.clone();
-                    let s = step as Real / (step - 1) as Real;
+                    let s = hh / hl;
                     for m in 0..=n {
                         z[IETA + m] = 1.0 + s * (l[IETA + m] - 1.0);
                     }
@@ -400,11 +412,23 @@ impl StreamFunctionWave {
                 }
                 _ => guess(hh),
             };
-            let z = sys.solve(start).map_err(|e| {
-                WaveError(format!(
-                    "stream function, H / d = {hh:.4} (step {step} of {steps}): {e}"
-                ))
-            })?;
+            let z = match sys.solve(start) {
+                Ok(z) => z,
+                Err(e) => {
+                    if halvings < 6 {
+                        halvings += 1;
+                        dh *= 0.5;
+                        continue;
+                    }
+                    return Err(WaveError(format!(
+                        "stream function, H / d = {hh:.4}: {e}, even in height steps of \
+                         {dh:.2e}; the last converged height, H / d = {h_last:.4}, was {:.0} % \
+                         of the breaking limit: the wave is at or beyond breaking, or needs \
+                         more terms",
+                        100.0 * fraction
+                    )));
+                }
+            };
             let l = 2.0 * PI / z[IK];
             fraction = hh / max_height_ratio(l, 1.0);
             if fraction > 1.0 {
@@ -421,9 +445,9 @@ impl StreamFunctionWave {
                 )));
             }
             prev = last.take();
-            last = Some(z);
+            last = Some((hh, z));
         }
-        let z = last.expect("at least one height step");
+        let (_, z) = last.expect("at least one height step");
         // Cosine coefficients of the surface from the nodes (exact interpolation).
         let nf = n as Real;
         let mut e = vec![0.0; n + 1];
