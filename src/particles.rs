@@ -122,3 +122,50 @@ impl Particles {
         apply(&mut self.nu_t, perm);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn three(turbulent: bool) -> Particles {
+        let f = |a: Real| {
+            if turbulent {
+                vec![a, 2.0 * a, 3.0 * a]
+            } else {
+                Vec::new()
+            }
+        };
+        Particles {
+            n_fluid: 3,
+            position: (0..4).map(|i| Vector::new(i as Real, 0.0)).collect(),
+            velocity: vec![Vector::zeros(); 4],
+            pressure: vec![0.0; 4],
+            id: vec![0, 1, 2, 3],
+            free_surface: vec![false; 3],
+            kernel_sum_ref: vec![1.0; 3],
+            surface_distance_ref: vec![Real::INFINITY; 3],
+            k: f(1.0),
+            eps: f(10.0),
+            nu_t: f(100.0),
+        }
+    }
+
+    #[test]
+    fn turbulence_fields_move_with_their_particles() {
+        let mut p = three(true);
+        p.permute_fluid(&[2, 0, 1]);
+        assert_eq!(p.k, [3.0, 1.0, 2.0]);
+        assert_eq!(p.eps, [30.0, 10.0, 20.0]);
+        assert_eq!(p.id[..3], [2, 0, 1]);
+        p.retain_fluid(&[0, 2]);
+        assert_eq!(p.k, [3.0, 2.0]);
+        assert_eq!(p.nu_t, [300.0, 200.0]);
+        assert_eq!(p.id, [2, 1, 3]);
+        // Laminar: the arrays stay empty.
+        let mut q = three(false);
+        q.permute_fluid(&[1, 2, 0]);
+        q.retain_fluid(&[1]);
+        assert!(q.k.is_empty() && q.eps.is_empty() && q.nu_t.is_empty());
+        assert_eq!(q.n_fluid, 1);
+    }
+}

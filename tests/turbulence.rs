@@ -270,9 +270,20 @@ fn turbulence_fields_follow_particles_and_failed_steps_roll_back() {
     )
     .unwrap();
     let k0 = strict.particles().k.clone();
-    if strict.step().is_err() {
-        assert_eq!(strict.particles().k, k0);
+    assert!(strict.step().is_err(), "one PPE iteration to 1e-14");
+    assert_eq!(strict.particles().k, k0);
+    assert_eq!(strict.steps(), 0);
+    // A checkpoint through the file format restores k and eps: the next steps are identical.
+    let bytes =
+        mdbc_isph::checkpoint::encode(&mdbc_isph::checkpoint::Checkpoint::new(state.clone()));
+    let mut resumed = dambreak(0.02, Turbulence::KEpsilon);
+    resumed
+        .restore_state(mdbc_isph::checkpoint::decode(&bytes).unwrap().state)
+        .unwrap();
+    for _ in 0..5 {
+        assert_eq!(s.step().unwrap(), resumed.step().unwrap());
     }
+    assert_eq!(s.turbulence_fields(), resumed.turbulence_fields());
     // Ids: the fields by id are the same whatever the internal order (reordered every 25 steps).
     let p = &state.particles;
     for (i, &id) in p.id[..p.n_fluid].iter().enumerate() {
@@ -382,12 +393,7 @@ fn dam_break_with_the_model_against_laminar() {
                 arrival = Some(s.time());
             }
             if s.time() >= t_next - 1e-9 {
-                let nu_t = s
-                    .particles()
-                    .nu_t
-                    .iter()
-                    .copied()
-                    .fold(0.0, Real::max);
+                let nu_t = s.particles().nu_t.iter().copied().fold(0.0, Real::max);
                 rows.push((s.time(), front(&s), p, nu_t));
                 t_next += 0.05;
             }
@@ -403,12 +409,116 @@ fn dam_break_with_the_model_against_laminar() {
         );
         for (w, m) in windows.iter().zip(&means) {
             if m.1 > 0.0 {
-                println!("  mean P1 over ({:.2}, {:.2}] s: {:.0} Pa", w.0, w.1, m.0 / m.1);
+                println!(
+                    "  mean P1 over ({:.2}, {:.2}] s: {:.0} Pa",
+                    w.0,
+                    w.1,
+                    m.0 / m.1
+                );
             }
         }
         for (t, x, p, nu) in &rows {
             println!("  t = {t:.3} s  front {x:.3} m  P1 {p:8.1} Pa  max nu_T {nu:.2e} m^2/s");
         }
         runs.push((rows, peak, arrival));
+    }
+}
+
+/// (5, C face) `MdbcParams::turbulence` out of its enum is an invalid argument, a non-positive
+/// initial k or eps an invalid parameter, each with a message naming the field; the model runs
+/// through the C interface.
+#[test]
+fn the_c_interface_refuses_bad_turbulence_fields_and_runs_the_model() {
+    use mdbc_isph::ffi::geometry::*;
+    use mdbc_isph::ffi::params::*;
+    use mdbc_isph::ffi::solver::*;
+    use mdbc_isph::ffi::status::*;
+    use std::ffi::{c_char, CStr};
+    use std::ptr::null_mut;
+
+    let message = || {
+        let mut len = 0usize;
+        let mut buf = vec![0 as c_char; 1024];
+        let s = unsafe { mdbc_last_error_message(buf.as_mut_ptr(), buf.len(), &mut len) };
+        assert_eq!(s, MdbcStatus::Ok);
+        unsafe { CStr::from_ptr(buf.as_ptr()) }
+            .to_str()
+            .unwrap()
+            .to_string()
+    };
+    let mut g = null_mut();
+    assert_eq!(unsafe { mdbc_geometry_new(&mut g) }, MdbcStatus::Ok);
+    let pts = [0.0, 0.5, 0.0, 0.0, 1.0, 0.0, 1.0, 0.5];
+    let st = unsafe {
+        mdbc_geometry_add_wall(
+            g,
+            pts.as_ptr(),
+            4,
+            0,
+            MdbcFluidSide::Left as i32,
+            MdbcWallCondition::NoSlip as i32,
+            MdbcWallMotion::Fixed as i32,
+            1,
+        )
+    };
+    assert_eq!(st, MdbcStatus::Ok);
+    assert_eq!(
+        unsafe { mdbc_geometry_add_fluid_rectangle(g, 0.0, 0.0, 0.4, 0.3) },
+        MdbcStatus::Ok
+    );
+    let params = || {
+        let mut p = std::mem::MaybeUninit::<MdbcParams>::uninit();
+        assert_eq!(unsafe { mdbc_params_init(p.as_mut_ptr()) }, MdbcStatus::Ok);
+        let mut p = unsafe { p.assume_init() };
+        p.dx = 0.05;
+        p
+    };
+    type Case = (fn(&mut MdbcParams), MdbcStatus, &'static str);
+    let cases: [Case; 4] = [
+        (
+            |p| p.turbulence = 2,
+            MdbcStatus::InvalidArgument,
+            "turbulence",
+        ),
+        (
+            |p| p.turbulence = -1,
+            MdbcStatus::InvalidArgument,
+            "MDBC_TURBULENCE_K_EPSILON",
+        ),
+        (
+            |p| p.turbulence_k0 = 0.0,
+            MdbcStatus::InvalidParameter,
+            "turbulence_k0",
+        ),
+        (
+            |p| p.turbulence_eps0 = f64::NAN,
+            MdbcStatus::InvalidParameter,
+            "turbulence_eps0",
+        ),
+    ];
+    for (change, status, needle) in cases {
+        let mut p = params();
+        change(&mut p);
+        let mut s = null_mut();
+        assert_eq!(unsafe { mdbc_solver_new(&p, g, &mut s) }, status);
+        assert!(s.is_null());
+        let m = message();
+        assert!(m.contains(needle), "{m:?} should name {needle:?}");
+    }
+    let mut p = params();
+    assert_eq!(p.turbulence, MdbcTurbulence::Laminar as i32);
+    p.turbulence = MdbcTurbulence::KEpsilon as i32;
+    let mut s = null_mut();
+    assert_eq!(unsafe { mdbc_solver_new(&p, g, &mut s) }, MdbcStatus::Ok);
+    let mut report = std::mem::MaybeUninit::<MdbcStepReport>::uninit();
+    for _ in 0..3 {
+        assert_eq!(
+            unsafe { mdbc_solver_step(s, report.as_mut_ptr()) },
+            MdbcStatus::Ok
+        );
+    }
+    unsafe {
+        mdbc_solver_free(s);
+        mdbc_geometry_free(g);
     }
 }
