@@ -46,6 +46,10 @@ SUBCOMMANDS:
                   height lost, the reflection coefficient (Goda & Suzuki), and the velocity and
                   pressure profiles under the third crest and trough against stream-function
                   theory, with PNG plots.
+                  `validate breakwater CASE.toml --out DIR [--report-only] [run options]`: runs
+                  a breakwater case (cases/breakwater_d0266.toml, ...) and writes DIR/report.md:
+                  per wall sensor the quasi-static load against Goda's and Sainflou's formulas,
+                  the impact peaks and their duration.
     still-water   Water at rest, 1.0 m wide and 0.5 m deep, in a 0.7 m high tank: the built-in
                   cases/still_water.toml (dx = 0.01 m, 5 s, a frame every 0.1 s). Probes:
                   p_bottom (pressure at (0.5, 0)), eta_mid (surface elevation at x = 0.5).
@@ -174,12 +178,12 @@ fn validate_command(args: &[String]) -> Result<(), CliError> {
             "validate needs a case name: `validate dambreak --out DIR`".into(),
         ));
     };
-    if case == "wave-train" {
-        return validate_wave_train(rest);
+    if case == "wave-train" || case == "breakwater" {
+        return validate_case_file(case, rest);
     }
     if case != "dambreak" {
         return Err(CliError::Usage(format!(
-            "unknown validation case `{case}` (known: dambreak, wave-train)"
+            "unknown validation case `{case}` (known: dambreak, wave-train, breakwater)"
         )));
     }
     let mut run_args = Vec::new();
@@ -232,11 +236,12 @@ fn validate_command(args: &[String]) -> Result<(), CliError> {
     ran
 }
 
-/// `validate wave-train CASE.toml --out DIR [--report-only] [run options]`: runs a wave-train
-/// case, then writes `DIR/report.md` and the plots comparing it with its wave maker's target
-/// and the stream-function theory. The report reads the case as run (`DIR/case.toml`, with the
-/// overrides applied), so `--report-only` needs no case path.
-fn validate_wave_train(args: &[String]) -> Result<(), CliError> {
+/// `validate wave-train|breakwater CASE.toml --out DIR [--report-only] [run options]`: runs
+/// the case, then writes `DIR/report.md` (for a wave train, with plots) comparing it with its
+/// wave maker's target and the stream-function theory, or the wall loads with Goda's and
+/// Sainflou's formulas. The report reads the case as run (`DIR/case.toml`, with the overrides
+/// applied), so `--report-only` needs no case path.
+fn validate_case_file(kind: &str, args: &[String]) -> Result<(), CliError> {
     let report_only = args.iter().any(|a| a == "--report-only");
     let run_args: Vec<String> = args
         .iter()
@@ -265,13 +270,16 @@ fn validate_wave_train(args: &[String]) -> Result<(), CliError> {
     let case_path = out.join(mdbc_isph::case::run::CASE_FILE);
     let (case, _) = Case::load(&case_path, &[])
         .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
-    let summary = mdbc_isph::validation::wave_train::write_wave_train_report(
-        &case,
-        &out.join("probes.csv"),
-        &out,
-    )
+    let probes = out.join("probes.csv");
+    let report = if kind == "breakwater" {
+        mdbc_isph::validation::breakwater::write_breakwater_report(&case, &probes, &out)
+            .map(|s| s.report)
+    } else {
+        mdbc_isph::validation::wave_train::write_wave_train_report(&case, &probes, &out)
+            .map(|s| s.report)
+    }
     .map_err(|e| CliError::Run(format!("validation report: {e}")))?;
-    println!("report: {}", summary.report.display());
+    println!("report: {}", report.display());
     ran
 }
 

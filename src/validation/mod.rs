@@ -12,12 +12,16 @@
 //! - [`wave_train`]: regular wave trains (the paper's section 4.2) against the wave maker's
 //!   target and the stream-function theory: heights, periods, reflection, profiles
 //!   ([`wave_train::write_wave_train_report`]).
+//! - [`breakwater`]: wall loads on the breakwater of Didier et al. (2014): impact peaks, their
+//!   duration and the quasi-static load against Goda's and Sainflou's formulas
+//!   ([`breakwater::write_breakwater_report`]).
 //!
 //! Everything is compared in the paper's non-dimensional form, with `d` = [`D`] = 0.3 m the
 //! initial water depth: time `t sqrt(g/d)`, pressure `p / (rho g d)`, water level `h / d` and
 //! position `x / d`, with `rho` = [`RHO`] and `g` = [`G`] (the values the measured files are
 //! normalised with). `docs/VALIDATION.md` describes the method.
 
+pub mod breakwater;
 pub mod lobovsky;
 pub mod nrmse;
 pub mod plot;
