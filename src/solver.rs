@@ -142,6 +142,13 @@ pub struct Fields {
     pub kind: Vec<u8>,
     /// Free-surface flag (false for dummies).
     pub free_surface: Vec<bool>,
+    /// Turbulent kinetic energy in m^2/s^2 with the k-epsilon model (0 for dummies); empty when
+    /// laminar.
+    pub k: Vec<Real>,
+    /// Dissipation rate in m^2/s^3, as `k`.
+    pub eps: Vec<Real>,
+    /// Eddy viscosity of the last step in m^2/s, as `k`.
+    pub nu_t: Vec<Real>,
 }
 
 /// Turbulence fields of the fluid particles in original order ([`Solver::turbulence_fields`]).
@@ -459,7 +466,23 @@ impl Solver {
             order = (0..n).collect();
             order.sort_unstable_by_key(|&i| p.id[i]);
         }
+        let turbulent = self.params.turbulence == Turbulence::KEpsilon
+            && p.k.len() == p.n_fluid
+            && p.eps.len() == p.n_fluid
+            && p.nu_t.len() == p.n_fluid;
+        let fluid_only = |f: &[Real]| -> Vec<Real> {
+            if !turbulent {
+                return Vec::new();
+            }
+            order
+                .iter()
+                .map(|&i| if i < p.n_fluid { f[i] } else { 0.0 })
+                .collect()
+        };
         Fields {
+            k: fluid_only(&p.k),
+            eps: fluid_only(&p.eps),
+            nu_t: fluid_only(&p.nu_t),
             position: order.iter().map(|&i| p.position[i]).collect(),
             velocity: order.iter().map(|&i| p.velocity[i]).collect(),
             pressure: order.iter().map(|&i| p.pressure[i]).collect(),

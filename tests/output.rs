@@ -39,6 +39,7 @@ fn sample_fields(shift: f64) -> Fields {
         pressure: vec![2943.0 + shift, 1.0e-3, -12.5, 2900.0, 0.0],
         kind: vec![0, 0, 0, 1, 1],
         free_surface: vec![false, true, true, false, false],
+        ..Fields::default()
     }
 }
 

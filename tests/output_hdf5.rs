@@ -258,6 +258,7 @@ fn synthetic(n: usize, k: usize) -> Fields {
         pressure: (0..n).map(|i| 1e6 * kf + i as f64 + 0.5).collect(),
         kind: (0..n).map(|i| (i % 3 == 0) as u8).collect(),
         free_surface: (0..n).map(|i| (i + k) % 5 == 0).collect(),
+        ..Fields::default()
     }
 }
 

@@ -522,3 +522,32 @@ fn the_c_interface_refuses_bad_turbulence_fields_and_runs_the_model() {
         mdbc_geometry_free(g);
     }
 }
+
+/// Frames: with the model on, the VTK frame carries `k`, `eps` and `nu_T` per particle (0 on
+/// dummies); laminar frames have no such arrays.
+#[test]
+fn vtk_frames_carry_the_turbulence_fields() {
+    let mut s = dambreak(0.05, Turbulence::KEpsilon);
+    s.step().unwrap();
+    let f = s.fields();
+    assert_eq!(f.k.len(), f.position.len());
+    let t = s.turbulence_fields().unwrap();
+    let fluid_k: Vec<Real> =
+        f.k.iter()
+            .zip(&f.kind)
+            .filter(|(_, &kind)| kind == 0)
+            .map(|(k, _)| *k)
+            .collect();
+    assert_eq!(fluid_k, t.k);
+    let mut xml = Vec::new();
+    mdbc_isph::output::vtk::write_vtp(&mut xml, s.time(), &f).unwrap();
+    let xml = String::from_utf8(xml).unwrap();
+    for name in ["k", "eps", "nu_T"] {
+        assert!(xml.contains(&format!("Name=\"{name}\"")), "{name}");
+    }
+    let laminar = dambreak(0.05, Turbulence::Laminar).fields();
+    assert!(laminar.k.is_empty());
+    let mut xml = Vec::new();
+    mdbc_isph::output::vtk::write_vtp(&mut xml, 0.0, &laminar).unwrap();
+    assert!(!String::from_utf8(xml).unwrap().contains("Name=\"nu_T\""));
+}

@@ -864,6 +864,10 @@ impl Hdf5Run {
                     .into_iter()
                     .map(|f| f != 0)
                     .collect(),
+                // The HDF5 layout holds no turbulence fields (VTK frames do).
+                k: Vec::new(),
+                eps: Vec::new(),
+                nu_t: Vec::new(),
             },
         })
     }

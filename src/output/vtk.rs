@@ -14,6 +14,8 @@ use std::io::{self, Write};
 /// - `pressure`: Float32, Pa;
 /// - `kind`: UInt8, 0 fluid, 1 dummy;
 /// - `free_surface`: UInt8, 1 on free-surface fluid particles;
+/// - `k`, `eps`, `nu_T`: Float32, m^2/s^2, m^2/s^3, m^2/s, with the k-epsilon model only (0 on
+///   dummies; absent when `Fields::k` and friends are empty);
 /// - `id`: UInt32, the index of the particle in `fields`.
 ///
 /// The simulated time (s) is stored as the field-data array `TimeValue` (Float64). Coordinates,
@@ -28,6 +30,9 @@ pub fn write_vtp<W: Write + ?Sized>(w: &mut W, time: Real, fields: &Fields) -> i
         || fields.pressure.len() != n
         || fields.kind.len() != n
         || fields.free_surface.len() != n
+        || [fields.k.len(), fields.eps.len(), fields.nu_t.len()]
+            .iter()
+            .any(|&l| l != 0 && l != n)
     {
         return Err(io::Error::new(
             io::ErrorKind::InvalidInput,
@@ -74,6 +79,21 @@ pub fn write_vtp<W: Write + ?Sized>(w: &mut W, time: Real, fields: &Fields) -> i
     begin_array(w, "UInt8", "free_surface", 1)?;
     write_lines(w, fields.free_surface.iter().map(|&f| f as u64))?;
     end_array(w)?;
+    // The k-epsilon fields, when the model is on (`Fields::k` and friends not empty).
+    for (name, f) in [
+        ("k", &fields.k),
+        ("eps", &fields.eps),
+        ("nu_T", &fields.nu_t),
+    ] {
+        if f.is_empty() {
+            continue;
+        }
+        begin_array(w, "Float32", name, 1)?;
+        for &x in f.iter() {
+            writeln!(w, "{:e}", x as f32)?;
+        }
+        end_array(w)?;
+    }
     begin_array(w, "UInt32", "id", 1)?;
     write_lines(w, 0..n as u64)?;
     end_array(w)?;
