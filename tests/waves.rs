@@ -94,6 +94,13 @@ fn piston_velocity_is_the_derivative_of_its_displacement() {
         hi - lo,
         m.stroke
     );
+    // ... between its rest position and S in front of it, as Eq. 24 without a ramp; during the
+    // ramp it never goes behind its rest position (where the flume's floor ends).
+    assert!(lo.abs() < 1e-6 * m.stroke && (hi - m.stroke).abs() < 1e-6 * m.stroke);
+    for i in 0..=2600 {
+        let t = i as f64 * 1e-3;
+        assert!(m.displacement(t) >= 0.0, "t = {t}: {}", m.displacement(t));
+    }
 }
 
 #[test]

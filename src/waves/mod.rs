@@ -7,8 +7,10 @@
 //!   `2 cosh(2kd) - 1`, a misplaced bracket: with it, the first wave train of the paper
 //!   (d = 0.5 m, L = 1.5 m, H = 0.05 m) would get a stroke of 0.0286 m instead of 0.0290 m, the
 //!   second (L = 3 m, H = 0.1 m) 0.0841 m instead of 0.0976 m.
-//! - Paddle velocity (Eq. 24): `v = 0.5 S omega sin(omega t)`, here multiplied by a ramp `r(t)`
-//!   rising smoothly from 0 to 1 so that the paddle starts without a jolt.
+//! - Paddle velocity (Eq. 24): `v = 0.5 S omega sin(omega t)`, displacement `0.5 S (1 - cos
+//!   omega t)` from the rest position; here the displacement is multiplied by a ramp `r(t)`
+//!   rising smoothly from 0 to 1 so that the paddle starts without a jolt and never moves behind
+//!   its rest position.
 //!
 //! Beyond linear theory, for the analysis of wave runs:
 //!
@@ -178,51 +180,29 @@ impl PistonWaveMaker {
         }
     }
 
-    /// Paddle velocity at time `t` (s), m/s: `r(t) 0.5 S omega sin(omega t)` (Eq. 24 with the
-    /// ramp). Zero before `t = 0`.
+    /// Paddle velocity at time `t` (s), m/s: the derivative of
+    /// [`PistonWaveMaker::displacement`], `r(t) 0.5 S omega sin(omega t) + r'(t) 0.5 S (1 - cos
+    /// omega t)`; after the ramp exactly Eq. 24. Zero before `t = 0`.
     pub fn velocity(&self, t: Real) -> Real {
         if t <= 0.0 {
             return 0.0;
         }
-        let (r, _) = self.ramp_at(t);
-        r * 0.5 * self.stroke * self.omega * (self.omega * t).sin()
+        let (r, dr) = self.ramp_at(t);
+        let wt = self.omega * t;
+        0.5 * self.stroke * (r * self.omega * wt.sin() + dr * (1.0 - wt.cos()))
     }
 
-    /// Paddle displacement from its rest position at time `t` (s), m: the integral of
-    /// [`PistonWaveMaker::velocity`] from 0 (by Gauss-Legendre quadrature during the ramp,
-    /// exactly after it: `0.5 S (1 - cos omega t)` shifted by what the ramp left).
+    /// Paddle displacement from its rest position at time `t` (s), m: `r(t) 0.5 S (1 - cos omega
+    /// t)`, the ramp applied to Eq. 24's displacement. The paddle never moves behind its rest
+    /// position and, after the ramp, sweeps `[0, S]` as without one. (Ramping the velocity
+    /// instead would leave the paddle oscillating about a mean that the ramp sets, up to `S / 2`
+    /// behind its rest position, where a flume's floor usually ends.)
     pub fn displacement(&self, t: Real) -> Real {
         if t <= 0.0 {
             return 0.0;
         }
-        let half = 0.5 * self.stroke;
-        let plain = |a: Real, b: Real| half * ((self.omega * a).cos() - (self.omega * b).cos());
-        let ramp_end = self.ramp.min(t);
-        let mut x = 0.0;
-        if ramp_end > 0.0 {
-            // Integral of r(s) v0(s) over [0, ramp_end]: smooth, 8-point Gauss-Legendre on
-            // sub-intervals of at most an eighth of a period.
-            let pieces = ((ramp_end / (self.period() / 8.0)).ceil() as usize).max(1);
-            let h = ramp_end / pieces as Real;
-            const NODES: [(Real, Real); 4] = [
-                (0.183_434_642_495_649_8, 0.362_683_783_378_362),
-                (0.525_532_409_916_329, 0.313_706_645_877_887_3),
-                (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
-                (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
-            ];
-            for p in 0..pieces {
-                let mid = (p as Real + 0.5) * h;
-                for (xi, wi) in NODES {
-                    for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
-                        x += 0.5 * h * wi * self.velocity(s);
-                    }
-                }
-            }
-        }
-        if t > ramp_end {
-            x += plain(ramp_end, t);
-        }
-        x
+        let (r, _) = self.ramp_at(t);
+        r * 0.5 * self.stroke * (1.0 - (self.omega * t).cos())
     }
 }
 
