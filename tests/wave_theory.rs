@@ -383,6 +383,33 @@ fn zero_crossing_recovers_height_and_period() {
     close(z.mean_height, h, 1e-3, "noisy height");
     close(z.mean_period, period, 2e-3, "noisy period");
 
+    // A ripple of 8 % of the height at 15.3 times the wave's frequency (so it meets each
+    // crossing at another phase) makes the record cross its mean several times at many up- and
+    // down-crossings; the band about the mean keeps one crossing per wave, the wave heights and
+    // the periods (the mean period is the first to last crossing over the waves, each crossing
+    // moved by under a ripple period, 0.085 s, so the mean by under 2 x 0.085 / 19 s).
+    let rippled: Vec<f64> = clean
+        .iter()
+        .zip(&t)
+        .map(|(v, &ti)| v + 0.008 * (15.3 * omega * ti).sin())
+        .collect();
+    let naive = (1..t.len())
+        .filter(|&i| rippled[i - 1] < 0.02 && rippled[i] >= 0.02)
+        .count();
+    assert!(
+        naive > 25,
+        "{naive} raw up-crossings: the ripple should add some"
+    );
+    let z = zero_up_crossing(&t, &rippled).unwrap();
+    assert_eq!(z.waves.len(), 19);
+    close(z.mean_period, period, 2.0 * 0.085 / 19.0, "rippled period");
+    // The ripple adds up to 0.008 at the crest and takes up to 0.008 from the trough.
+    assert!(
+        (z.mean_height - h).abs() <= 0.016 + 1e-9,
+        "{}",
+        z.mean_height
+    );
+
     assert!(zero_up_crossing(&t[..50], &clean[..50]).is_err());
     assert!(zero_up_crossing(&t, &clean[..10]).is_err());
     assert!(zero_up_crossing(&[0.0, 0.0], &[1.0, -1.0]).is_err());

@@ -483,8 +483,9 @@ pub enum CaseMotion {
     },
     /// A piston wave maker for regular waves by linear theory (paper Eq. 24-26, the stroke from
     /// Dean & Dalrymple's transfer function, see [`crate::waves`]): the wall moves along
-    /// `direction` with `r(t) 0.5 S omega sin(omega t)`, `r` rising as `(1 - cos(pi t / ramp)) / 2`
-    /// over `ramp` s. Exactly one of `wavelength` and `period` is given; gravity is
+    /// `direction` by `x(t) = r(t) S (1 - cos(omega t)) / 2` (so over `[0, S]`, never behind its
+    /// start), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the velocity is the
+    /// derivative of `x`. Exactly one of `wavelength` and `period` is given; gravity is
     /// [`crate::waves::G`].
     Piston {
         /// Wall id.

@@ -46,6 +46,10 @@ pub struct IndividualWave {
     pub height: Real,
 }
 
+/// Half-width of the band about the mean level that a zero up-crossing must pass through,
+/// as a fraction of the record's range (crest to trough): 0.1, a tenth of the wave height.
+pub const HYSTERESIS: Real = 0.1;
+
 /// Zero up-crossing statistics of a record.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ZeroCrossing {
@@ -61,7 +65,10 @@ pub struct ZeroCrossing {
 
 /// Zero up-crossing analysis of the elevation record `eta` (m) at times `t` (s): the waves between
 /// successive up-crossings of the mean level (the mean of the finite samples over the whole
-/// record, so pass the window of interest) and their mean height and period. Only complete waves
+/// record, so pass the window of interest) and their mean height and period. An up-crossing
+/// counts only between a dip below and a rise above a band of +-[`HYSTERESIS`] times the record's
+/// range about the mean (the last up-crossing before the rise): ripples on a crest or trough
+/// that brush the mean level, as an SPH gauge's do, are not waves. Only complete waves
 /// count: the part before the first and after the last up-crossing is ignored, as is a wave with
 /// a non-finite sample. Heights are limited by the sampling: with the parabolic refinement of the
 /// extrema, a sinusoid sampled 20 times a period loses under 0.1 % of its height.
@@ -78,13 +85,32 @@ pub fn zero_up_crossing(t: &[Real], eta: &[Real]) -> Result<ZeroCrossing, WaveEr
     }
     let mean = finite.iter().sum::<Real>() / finite.len() as Real;
     let e: Vec<Real> = eta.iter().map(|v| v - mean).collect();
-    // Up-crossings between samples i and i + 1, both finite: e[i] < 0 <= e[i + 1].
+    let (lo, hi) = finite
+        .iter()
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let band = HYSTERESIS * (hi - lo);
+    // Up-crossings between samples i and i + 1, both finite: e[i] < 0 <= e[i + 1]; the last
+    // one after a dip below -band is taken when the record next rises above +band.
     let mut crossings: Vec<(usize, Real)> = Vec::new();
+    let mut armed = false;
+    let mut candidate: Option<(usize, Real)> = None;
     for i in 0..e.len().saturating_sub(1) {
         let (a, b) = (e[i], e[i + 1]);
+        if a.is_finite() && a <= -band {
+            armed = true;
+            candidate = None;
+        }
         if a.is_finite() && b.is_finite() && a < 0.0 && b >= 0.0 {
             let s = a / (a - b);
-            crossings.push((i, t[i] + s * (t[i + 1] - t[i])));
+            candidate = Some((i, t[i] + s * (t[i + 1] - t[i])));
+        }
+        if armed && b.is_finite() && b >= band {
+            if let Some(c) = candidate.take() {
+                crossings.push(c);
+                armed = false;
+            }
         }
     }
     let mut waves = Vec::new();
