@@ -259,6 +259,11 @@ pub struct WaveTrainSummary {
     pub report: PathBuf,
 }
 
+/// Fewest wave periods in the window of a two-gauge reflection estimate: over a shorter one the
+/// first-harmonic fits are biased by the higher harmonics and the noise (the fit's error falls
+/// as one over the number of periods).
+const MIN_REFLECTION_PERIODS: Real = 2.0;
+
 /// The part of a column inside `[a, b]`: times and values.
 fn window(t: &[Real], v: &[Real], (a, b): (Real, Real)) -> (Vec<Real>, Vec<Real>) {
     t.iter()
@@ -328,6 +333,15 @@ fn reflection(
     };
     let end = table.t.last().copied().unwrap_or(0.0);
     let w = (setup.window_start(b.x), end);
+    let period = setup.maker.period();
+    if w.1 - w.0 < MIN_REFLECTION_PERIODS * period {
+        return Ok(Err(format!(
+            "the record ends {:.2} s after `{}`'s window opens at {:.2} s: under {MIN_REFLECTION_PERIODS} periods",
+            (w.1 - w.0).max(0.0),
+            b.name,
+            w.0
+        )));
+    }
     let (t, va) = window(&table.t, column(table, &a.name)?, w);
     let (_, vb) = window(&table.t, column(table, &b.name)?, w);
     Ok(

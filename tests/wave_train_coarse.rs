@@ -1,0 +1,186 @@
+//! A coarse wave train: the second wave train of the paper (d = 0.5 m, H = 0.1 m, L = 3.0 m,
+//! T = 1.5688 s) made by the piston wave maker in a short channel at dx = 25 mm, the paper's
+//! resolution, for 8 s. The three gauges near the paddle must read the target wave height within
+//! 10 % on average (15 % each) and the period within 2 %, and the damping zone must leave little
+//! reflection.
+//!
+//! The channel is two wavelengths long, the second a damping zone, so the waves reflected from
+//! the zone are back at the gauges after about 4.5 s. The zone's rate uses
+//! `damping_reference_dt = 0.01` s: Eq. 27's factor applied once per 1e-4 s (the paper's step)
+//! damps at 25 /s already at the zone's entrance, six times the wave's angular frequency, and the
+//! zone then reflects like a wall (Kr = 0.37 measured in this channel, wave heights between
+//! 0.09 and 0.17 m along it); once per 0.01 s the rate rises from 0.25 /s at the entrance to
+//! past the wave's frequency 1.6 m in, and Kr is 0.03-0.06.
+
+use mdbc_isph::case::run::Run;
+use mdbc_isph::case::Case;
+use mdbc_isph::validation::report::ProbeTable;
+use mdbc_isph::waves::analysis::{goda_suzuki, harmonic_fit, zero_up_crossing};
+
+/// Length of the channel, m: two wavelengths, the second a damping zone (Eq. 27) in front of
+/// the end wall, so the gauges see little of what comes back.
+const CHANNEL: f64 = 6.0;
+/// End of the run, s.
+const T_END: f64 = 8.0;
+
+fn case() -> Case {
+    let text = format!(
+        r#"
+name = "wave-train-coarse"
+t_end = {T_END}
+
+[parameters]
+dx = 0.025
+damping_zone_start = 3.0
+damping_zone_end = {CHANNEL}
+damping_alpha = 2.0
+damping_reference_dt = 0.01
+# The adaptive step's cap: 2 ms instead of cfl dx / sqrt(2 g d) = 0.8 ms. The wave's velocities
+# (under 0.4 m/s) put the Courant limit at 6 ms, and the first-harmonic heights at the four
+# gauges of a test run were the same within 6 % at both caps; 2.5 times fewer steps.
+dt_max = 0.002
+
+[[walls]]
+id = 1
+points = [[0.0, 0.0], [{CHANNEL}, 0.0], [{CHANNEL}, 0.8]]
+fluid_side = "left"
+
+[[walls]]
+id = 2
+points = [[0.0, 0.8], [0.0, 0.0]]
+fluid_side = "left"
+
+[[fluid]]
+type = "rectangle"
+min = [0.0, 0.0]
+max = [{CHANNEL}, 0.5]
+
+[[motions]]
+type = "piston"
+wall = 2
+wave_height = 0.1
+wavelength = 3.0
+depth = 0.5
+ramp = 2.0
+
+[[probes]]
+name = "g075"
+type = "elevation"
+x = 0.75
+
+[[probes]]
+name = "g100"
+type = "elevation"
+x = 1.0
+
+[[probes]]
+name = "g150"
+type = "elevation"
+x = 1.5
+
+[output]
+frame_interval = {T_END}
+probe_interval = 0.005
+format = "vtk"
+"#
+    );
+    Case::parse(&text, "wave-train-coarse").expect("the coarse case parses")
+}
+
+/// The part of a probe column at or after `from`: times and values.
+fn after(table: &ProbeTable, name: &str, from: f64) -> (Vec<f64>, Vec<f64>) {
+    let column = table.column(name).unwrap();
+    table
+        .t
+        .iter()
+        .zip(column)
+        .filter(|(t, _)| **t >= from)
+        .map(|(t, v)| (*t, *v))
+        .unzip()
+}
+
+#[test]
+fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
+    let case = case();
+    let maker = case.motions[0].piston().unwrap().unwrap();
+    let period = maker.period();
+    let dx = case.parameters.dx;
+    let dir = std::env::temp_dir().join(format!("mdbc-wave-coarse-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let outcome = Run::start(&case, "", &dir).unwrap().run(|_| {}).unwrap();
+    assert_eq!(outcome.failure, None);
+    let table = ProbeTable::read(&dir.join("probes.csv")).unwrap();
+
+    // Group velocity of the target wave: the end of the paddle's ramp reaches a gauge at x
+    // after ramp + x / c_g; from then on the gauge sees the full wave.
+    let kd = maker.k * maker.depth;
+    let c = maker.omega / maker.k;
+    let cg = 0.5 * c * (1.0 + 2.0 * kd / (2.0 * kd).sinh());
+    let (mut first_harmonic, mut crest_to_trough) = (Vec::new(), Vec::new());
+    for (name, x) in [("g075", 0.75), ("g100", 1.0), ("g150", 1.5)] {
+        let start = maker.ramp + x / cg;
+        let (t, eta) = after(&table, name, start);
+        let zc = zero_up_crossing(&t, &eta).unwrap();
+        let fit = harmonic_fit(&t, &eta, period).unwrap();
+        let heights: Vec<f64> = zc.waves.iter().map(|w| w.height).collect();
+        eprintln!(
+            "{name}: from {start:.2} s, waves {heights:.4?}, mean H {:.4} m, T {:.4} s, \
+             first-harmonic H {:.4} m",
+            zc.mean_height, zc.mean_period, fit.height
+        );
+        assert!(
+            zc.waves.len() >= 2,
+            "{name}: {} complete waves",
+            zc.waves.len()
+        );
+        // One gauge's first harmonic moves with the particle noise of a surface four
+        // particles high: the same case on one and on two threads read 0.1003 and 0.0892 m at
+        // g100, 0.0947 and 0.1015 m at g150. Each gauge within 15 %, their mean (below) within
+        // the issue's 10 %.
+        assert!(
+            (fit.height / maker.height - 1.0).abs() < 0.15,
+            "{name}: first-harmonic height {} m",
+            fit.height
+        );
+        // Three waves time the period to the sampling interval (5 ms in 1.57 s, 0.3 %) plus
+        // the roughness's jitter of the crossings; 2 % allows for that jitter and catches a
+        // wave maker at the wrong frequency.
+        assert!(
+            (zc.mean_period / period - 1.0).abs() < 0.02,
+            "{name}: mean period {} s against {period} s",
+            zc.mean_period
+        );
+        first_harmonic.push(fit.height);
+        crest_to_trough.push(zc.mean_height);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // The wave train's height is that of its first harmonic at the paddle's period; over the
+    // three gauges, within 10 % of the target (the issue's bound).
+    let h1 = mean(&first_harmonic);
+    assert!(
+        (h1 / maker.height - 1.0).abs() < 0.10,
+        "mean first-harmonic height {h1} m"
+    );
+    // Crest to trough, a wave also carries the free surface's particle-scale roughness, about
+    // +-dx / 2 at a crest and at a trough: the mean zero up-crossing height must lie between
+    // 10 % under the target and the target plus dx.
+    let hz = mean(&crest_to_trough);
+    assert!(
+        hz > 0.9 * maker.height && hz < maker.height + dx,
+        "mean zero up-crossing height {hz} m"
+    );
+
+    // Reflection from the damping zone: the gauges 0.75 m apart (a quarter wavelength) from
+    // 4.8 s, when the waves reflected from the zone's entrance have reached both, to the end:
+    // 3.2 s, two periods. A sponge with Kr < 0.15 moves the local wave height by under 15 %;
+    // the paper's once-per-1e-4 s form left 0.37 here (0.03-0.06 with this one).
+    let (t, a) = after(&table, "g075", 4.8);
+    let (_, b) = after(&table, "g150", 4.8);
+    let r = goda_suzuki(&t, &a, &b, 0.75, maker.k, period).unwrap();
+    eprintln!(
+        "reflection: incident {:.4} m, reflected {:.4} m, Kr {:.3}",
+        r.incident_amplitude, r.reflected_amplitude, r.kr
+    );
+    assert!(r.kr < 0.15, "Kr = {}", r.kr);
+    let _ = std::fs::remove_dir_all(&dir);
+}
