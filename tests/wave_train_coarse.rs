@@ -134,9 +134,10 @@ fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
             zc.waves.len()
         );
         // One gauge's first harmonic moves with the particle noise of a surface four
-        // particles high: the same case on one and on two threads read 0.1003 and 0.0892 m at
-        // g100, 0.0947 and 0.1015 m at g150. Each gauge within 15 %, their mean (below) within
-        // the 10 %.
+        // particles high: the same case with a frame every second (steps land on frame times,
+        // so the step sequence differs a little) read 0.1003 instead of 0.0892 m at g100,
+        // 0.0947 instead of 0.1015 m at g150. Each gauge within 15 %, their mean (below)
+        // within the 10 %.
         assert!(
             (fit.height / maker.height - 1.0).abs() < 0.15,
             "{name}: first-harmonic height {} m",

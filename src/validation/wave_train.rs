@@ -139,7 +139,7 @@ impl WaveTrainSetup {
 
     /// True when a gauge at `x` lies before the damping zone.
     fn before_damping(&self, x: Real) -> bool {
-        self.damping_start.is_none_or(|s| x < s)
+        self.damping_start.map_or(true, |s| x < s)
     }
 }
 
@@ -171,7 +171,7 @@ fn profile_setup(case: &Case, gauges: &[Gauge]) -> Option<ProfileSetup> {
         let n = velocity.len() + pressure.len();
         if best
             .as_ref()
-            .is_none_or(|b| n > b.velocity.len() + b.pressure.len())
+            .map_or(true, |b| n > b.velocity.len() + b.pressure.len())
         {
             best = Some(ProfileSetup {
                 x: g.x,
@@ -320,7 +320,7 @@ fn reflection(
         for b in &usable[i + 1..] {
             let r = (b.x - a.x) / l;
             if (0.05..=0.45).contains(&r)
-                && best.is_none_or(|(_, _, s)| (r - 0.25).abs() < (s - 0.25).abs())
+                && best.map_or(true, |(_, _, s)| (r - 0.25).abs() < (s - 0.25).abs())
             {
                 best = Some((a, b, r));
             }
