@@ -15,10 +15,12 @@
 //!   two more periods for the front to pass) to the end of the record. Heights and periods are
 //!   the zero up-crossing means over the complete waves in the window; the first-harmonic height
 //!   of a least-squares fit at the target period is given beside them.
-//! - **Height lost**: the zero up-crossing height at the first gauge less that at the last gauge
-//!   before the damping zone, over the first.
+//! - **Height lost**: the first-harmonic height at the first gauge less that at the last gauge
+//!   before the damping zone, over the first (the zero up-crossing heights carry the surface's
+//!   particle noise).
 //! - **Reflection**: of the gauge pairs before the damping zone whose spacing lies between 0.05
-//!   and 0.45 wavelengths, the one closest to a quarter wavelength, over the window both share.
+//!   and 0.45 wavelengths, the one closest to a quarter wavelength, over the window both share
+//!   when it spans at least two periods.
 //! - **Profiles**: at the profile's gauge, the crest of the third complete wave in its window and
 //!   the trough that follows it (the probe row where that gauge's elevation is highest, lowest);
 //!   each probe point in the water at that row against the stream-function wave (Fenton's Fourier
@@ -248,8 +250,8 @@ pub struct WaveTrainSummary {
     pub theory: StreamFunctionWave,
     /// Per gauge, by increasing x; `None` where the record has no complete wave in its window.
     pub gauges: Vec<(Gauge, Option<GaugeResult>)>,
-    /// Height lost from the first to the last gauge before the damping zone: (first, last,
-    /// fraction lost).
+    /// First-harmonic height lost from the first to the last gauge before the damping zone:
+    /// (first, last, fraction lost).
     pub height_lost: Option<(String, String, Real)>,
     /// The two gauges and the separation, or why there is none.
     pub reflection: Result<(String, String, Reflection), String>,
@@ -481,7 +483,7 @@ pub fn write_wave_train_report(
         (Some(a), Some(b)) if b.gauge.x > a.gauge.x => Some((
             a.gauge.name.clone(),
             b.gauge.name.clone(),
-            1.0 - b.height / a.height,
+            1.0 - b.harmonic_height / a.harmonic_height,
         )),
         _ => None,
     };
@@ -667,19 +669,22 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
     let _ = writeln!(
         o,
         "Zero up-crossing means over the complete waves from the window's start to the end of \
-         the record; the targets are 5 % in height and 1 % in period.\n"
+         the record, and the first harmonic at the paddle's period over the same window; the \
+         targets are 5 % in height and 1 % in period. Crest to trough, the zero up-crossing \
+         height also carries the surface's particle-scale roughness and the gauge's one-sample \
+         spikes; the first-harmonic height is the wave train's height at its period.\n"
     );
     let _ = writeln!(
         o,
-        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | first-harmonic H (m) | mean level (m) |"
+        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | first-harmonic H (m) | first-harmonic error | mean level (m) |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for (g, r) in &s.gauges {
         match r {
             Some(r) => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {:+.4} |",
+                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:+.4} |",
                     g.name,
                     g.x,
                     r.window.0,
@@ -690,13 +695,14 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
                     r.period,
                     pct(r.period_error(m.period())),
                     r.harmonic_height,
+                    pct(r.harmonic_height / m.height - 1.0),
                     r.mean_level
                 );
             }
             None => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - |",
+                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - | - |",
                     g.name,
                     g.x,
                     s.setup.window_start(g.x)
@@ -707,7 +713,11 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
     let _ = writeln!(o);
     match &s.height_lost {
         Some((a, b, f)) => {
-            let _ = writeln!(o, "Height lost from `{a}` to `{b}`: {}.\n", pct(*f));
+            let _ = writeln!(
+                o,
+                "First-harmonic height lost from `{a}` to `{b}`: {}.\n",
+                pct(*f)
+            );
         }
         None => {
             let _ = writeln!(o, "Height lost: fewer than two gauges with waves.\n");
