@@ -84,14 +84,22 @@ fn shipped_cases_parse_and_run_coarse() {
         assert_eq!(outcome.failure, None, "{}", path.display());
         assert_eq!(outcome.summary["status"], "completed");
         assert!((outcome.summary["t_reached"].as_f64().unwrap() - 0.01).abs() < 1e-12);
-        // The probe log has one column per probe, named as in the case, and a row per step.
+        // The probe log has one column per probe, named as in the case, and a row per step, or
+        // with a probe interval a row at t = 0 and one per interval (the steps, under 1 ms at
+        // this dx, are shorter than the wave cases' 5 ms interval).
         let log = fs::read_to_string(dir.join("probes.csv")).unwrap();
         let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
         let mut want = vec!["t"];
         want.extend(case.probes.iter().map(|p| p.name()));
         assert_eq!(header, want);
         let rows = log.lines().count() - 1;
-        assert_eq!(rows as u64, outcome.summary["steps"].as_u64().unwrap() + 1);
+        let interval = case.output.probe_interval;
+        let expected = if interval > 0.0 {
+            (case.t_end / interval).round() as u64 + 1
+        } else {
+            outcome.summary["steps"].as_u64().unwrap() + 1
+        };
+        assert_eq!(rows as u64, expected, "{}", path.display());
         // Frames at 0, 0.005 and 0.01 s; the case as run holds the overrides.
         assert_eq!(outcome.summary["frames"], 3);
         let written = fs::read_to_string(dir.join("case.toml")).unwrap();
