@@ -23,15 +23,7 @@ fn check_times(t: &[Real], series: &[&[Real]]) -> Result<(), WaveError> {
     if let Some(i) = t.iter().position(|v| !v.is_finite()) {
         return Err(WaveError(format!("time {i} is not finite")));
     }
-    if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
-        return Err(WaveError(format!(
-            "times must increase: t[{i}] = {} after t[{}] = {}",
-            t[i],
-            i - 1,
-            t[i - 1]
-        )));
-    }
-    Ok(())
+    super::check_increasing(t)
 }
 
 /// One wave between two successive zero up-crossings.

@@ -237,14 +237,7 @@ impl PaddleSeries {
         if let Some(i) = (0..t.len()).find(|&i| !(t[i].is_finite() && x[i].is_finite())) {
             return Err(WaveError(format!("sample {i} is not finite")));
         }
-        if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
-            return Err(WaveError(format!(
-                "times must increase: t[{i}] = {} after t[{}] = {}",
-                t[i],
-                i - 1,
-                t[i - 1]
-            )));
-        }
+        check_increasing(&t)?;
         Ok(PaddleSeries { t, x })
     }
 
@@ -268,5 +261,18 @@ impl PaddleSeries {
         }
         let s = (t - self.t[k - 1]) / (self.t[k] - self.t[k - 1]);
         self.x[k - 1] * (1.0 - s) + self.x[k] * s
+    }
+}
+
+/// An error naming the first time that does not exceed the one before it.
+pub(crate) fn check_increasing(t: &[Real]) -> Result<(), WaveError> {
+    match (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
+        Some(i) => Err(WaveError(format!(
+            "times must increase: t[{i}] = {} after t[{}] = {}",
+            t[i],
+            i - 1,
+            t[i - 1]
+        ))),
+        None => Ok(()),
     }
 }

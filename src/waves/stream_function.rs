@@ -338,15 +338,7 @@ impl StreamFunctionWave {
         let tnd = period * (g / depth).sqrt();
         let cur_nd = cur / vel;
         let n = order;
-        let mut cos = vec![0.0; (n + 1) * (n + 1)];
-        let mut sin = vec![0.0; (n + 1) * (n + 1)];
-        for m in 0..=n {
-            for j in 0..=n {
-                let a = (j * m) as Real * PI / n as Real;
-                cos[m * (n + 1) + j] = a.cos();
-                sin[m * (n + 1) + j] = a.sin();
-            }
-        }
+        let (cos, sin) = trig_table(n);
         // Linear theory for the first guess, with the Doppler shift of the current ignored.
         let k0 = wave_number(tnd, 1.0, 1.0)?;
         let l0 = 2.0 * PI / k0;
@@ -580,6 +572,20 @@ impl StreamFunctionWave {
     }
 }
 
+/// `cos(j m pi / n)` and `sin(j m pi / n)` for `m, j` in `0..=n`, row `m`, column `j`.
+fn trig_table(n: usize) -> (Vec<Real>, Vec<Real>) {
+    let mut cos = vec![0.0; (n + 1) * (n + 1)];
+    let mut sin = vec![0.0; (n + 1) * (n + 1)];
+    for m in 0..=n {
+        for j in 0..=n {
+            let a = (j * m) as Real * PI / n as Real;
+            cos[m * (n + 1) + j] = a.cos();
+            sin[m * (n + 1) + j] = a.sin();
+        }
+    }
+    (cos, sin)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -599,15 +605,7 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let n = 6;
-        let mut cos = vec![0.0; (n + 1) * (n + 1)];
-        let mut sin = vec![0.0; (n + 1) * (n + 1)];
-        for m in 0..=n {
-            for j in 0..=n {
-                let a = (j * m) as Real * PI / n as Real;
-                cos[m * (n + 1) + j] = a.cos();
-                sin[m * (n + 1) + j] = a.sin();
-            }
-        }
+        let (cos, sin) = trig_table(n);
         for current in [
             CurrentCriterion::Eulerian(0.0),
             CurrentCriterion::MassTransport(0.0),
