@@ -43,12 +43,19 @@ fn main() {
         Some("jacobi") => PpePreconditioner::Jacobi,
         Some(other) => panic!("unknown --precond {other:?}: expected ilu0, amg or jacobi"),
     };
+    let ppe_amg_reuse: usize = arg(&args, "--amg-reuse")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(Parameters::default().ppe_amg_reuse);
     let params = Parameters {
         dx,
         ppe_preconditioner,
+        ppe_amg_reuse,
         ..Parameters::default()
     };
-    let precond_name = format!("{ppe_preconditioner:?}").to_lowercase();
+    let precond_name = match ppe_preconditioner {
+        PpePreconditioner::Amg if ppe_amg_reuse > 1 => format!("amg (reuse {ppe_amg_reuse})"),
+        p => format!("{p:?}").to_lowercase(),
+    };
     let mut solver = Solver::new(params, &presets::lobovsky_tank()).expect("valid case");
     let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
     let mut times = Vec::new();

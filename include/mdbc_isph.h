@@ -459,6 +459,11 @@ typedef struct MdbcParams {
    * Initial dissipation rate epsilon of the fluid, m^2/s^3 (> 0). Default 1e-6.
    */
   double turbulence_eps0;
+  /**
+   * With the AMG preconditioner, the most PPE solves one AMG hierarchy serves before it is
+   * built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 1.
+   */
+  int32_t ppe_amg_reuse;
 } MdbcParams;
 
 /**

@@ -121,6 +121,17 @@ pub struct Parameters {
     /// faster there; ILU(0) is cheaper on small, nearly steady systems (still water), where a warm
     /// start leaves a few iterations.
     pub ppe_preconditioner: PpePreconditioner,
+    /// With the AMG preconditioner: the most PPE solves one AMG hierarchy serves before it is
+    /// built anew (the solve it was built for included; the cavitation passes of a step count as
+    /// solves). A kept hierarchy keeps its coarse levels and its prolongator, matched to the new
+    /// system's unknowns by particle id, and smooths with the new matrix; it is built anew sooner
+    /// when a solve with it takes more than one and a half times the iterations of its first plus
+    /// two, or when a tenth of the unknowns are new to it. Default 1: every solve builds its own.
+    /// Results then agree with those of 1 to the solver tolerance, not bit for bit; a restart from
+    /// a checkpoint still continues bit for bit (the hierarchy is built anew after every
+    /// checkpoint).
+    #[serde(default = "default_ppe_amg_reuse")]
+    pub ppe_amg_reuse: usize,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
     pub reorder_interval: usize,
     /// Fall back to the plain kernel gradient where the smallest eigenvalue of the correction
@@ -193,6 +204,10 @@ pub struct Parameters {
     pub turbulence_eps0: Real,
 }
 
+fn default_ppe_amg_reuse() -> usize {
+    1
+}
+
 fn default_turbulence_k0() -> Real {
     1e-6
 }
@@ -247,6 +262,7 @@ impl Default for Parameters {
             ppe_tolerance: 1e-8,
             ppe_max_iterations: 2000,
             ppe_preconditioner: PpePreconditioner::Ilu0,
+            ppe_amg_reuse: default_ppe_amg_reuse(),
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
@@ -378,6 +394,9 @@ impl Parameters {
         }
         if self.ppe_max_iterations == 0 {
             return Err(bad("ppe_max_iterations", 0, "must be at least 1"));
+        }
+        if self.ppe_amg_reuse == 0 {
+            return Err(bad("ppe_amg_reuse", 0, "must be at least 1"));
         }
         if !(self.correction_min_eigenvalue.is_finite()
             && (0.0..1.0).contains(&self.correction_min_eigenvalue))

@@ -7,12 +7,12 @@ use crate::geometry::{
     self, GeneratedParticles, Geometry, GeometryError, GeometryOptions, Wall, WallMotion,
 };
 use crate::kernel::{Kernel, WendlandC2};
-use crate::linsolve::{BiCgStab, LinearSolver, Preconditioner, SolveError};
+use crate::linsolve::{LinearSolver, SolveError};
 use crate::math::{Matrix, Real, Vector};
 use crate::mdbc::Boundary;
 use crate::neighbours::{CellGrid, Pairs};
 use crate::operators::{self, CutFraction};
-use crate::params::{ParameterError, Parameters, PpePreconditioner, Turbulence};
+use crate::params::{ParameterError, Parameters, Turbulence};
 use crate::particles::Particles;
 use crate::ppe::{self, NO_ROW};
 use crate::predictor::{self, EddyViscosity, Laminar};
@@ -192,6 +192,10 @@ pub struct Solver {
     domain: (Vector, Vector),
     up: Vector,
     stage_times: StageTimes,
+    /// Set by [`Solver::checkpoint_state`]: the next step first makes the linear solver forget
+    /// what it keeps between solves (a kept AMG hierarchy), as a solver restored from that state
+    /// has nothing kept, so that both continue with the very same solves.
+    state_taken: std::sync::atomic::AtomicBool,
 }
 
 /// Most extra PPE solves per step that turn particles of negative pressure into Dirichlet
@@ -311,14 +315,7 @@ impl Solver {
             crate::params::TimeStepping::Fixed(_) => 0.1,
         };
         let dt_max_default = cfl * params.dx / (2.0 * g.max(1e-12) * height).sqrt();
-        let mut linear = BiCgStab::default();
-        linear.tolerance = params.ppe_tolerance;
-        linear.max_iterations = params.ppe_max_iterations;
-        linear.preconditioner = match params.ppe_preconditioner {
-            PpePreconditioner::Jacobi => Preconditioner::Jacobi,
-            PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
-            PpePreconditioner::Amg => Preconditioner::Amg,
-        };
+        let linear = crate::linsolve::native_solver(&params);
         let mut solver = Solver {
             params,
             kernel,
@@ -335,6 +332,7 @@ impl Solver {
             domain: (lo - margin, hi + margin),
             up,
             stage_times: StageTimes::default(),
+            state_taken: false.into(),
         };
         let mut boundary = solver.boundary.clone();
         let snap = solver.snapshot(&solver.particles, &mut boundary, &mut StageTimes::default());
@@ -373,6 +371,7 @@ impl Solver {
     /// Replaces the PPE solver (for example with the PETSc backend).
     pub fn set_linear_solver(&mut self, solver: Box<dyn LinearSolver>) {
         self.linear = solver;
+        self.linear.forget();
     }
 
     /// Replaces the eddy-viscosity model (laminar by default). With
@@ -414,7 +413,13 @@ impl Solver {
     }
 
     /// The complete state the next steps read (see [`crate::checkpoint`]).
+    ///
+    /// The linear solver forgets what it keeps between solves (see
+    /// [`LinearSolver::forget`]) before the next step, so that this solver and one restored from
+    /// the state go on bit for bit alike.
     pub fn checkpoint_state(&self) -> crate::checkpoint::SolverState {
+        self.state_taken
+            .store(true, std::sync::atomic::Ordering::Relaxed);
         crate::checkpoint::SolverState {
             parameters: self.params.clone(),
             time: self.time,
@@ -446,6 +451,7 @@ impl Solver {
         self.up = state.up;
         self.particles = state.particles;
         self.boundary = state.boundary;
+        self.linear.forget();
         Ok(())
     }
 
@@ -743,6 +749,12 @@ impl Solver {
         times: &mut StageTimes,
     ) -> Result<(StepReport, Real, Real), StepError> {
         let mut lap = Lap::start();
+        if self
+            .state_taken
+            .swap(false, std::sync::atomic::Ordering::Relaxed)
+        {
+            self.linear.forget();
+        }
         let prm = self.params.clone();
         let time = self.time;
         let nf = particles.n_fluid;
@@ -949,8 +961,13 @@ impl Solver {
             let info = if system.rhs.is_empty() {
                 crate::linsolve::SolveInfo::default()
             } else {
+                let keys: Vec<u32> = system
+                    .particle_of
+                    .iter()
+                    .map(|&i| particles.id[i as usize])
+                    .collect();
                 self.linear
-                    .solve(&system.matrix, &system.rhs, &mut x)
+                    .solve_keyed(&system.matrix, &system.rhs, &mut x, &keys)
                     .map_err(|source| StepError::Ppe { time, source })?
             };
             times.solve += lap.split();

@@ -44,44 +44,63 @@ fn poisson(m: usize) -> CsrMatrix {
 /// diagonal; the nodes of the top row are Dirichlet (eliminated, as the free surface), the
 /// other sides Neumann (a closed tank), so the operator is only just non-singular.
 fn particle_laplacian(m: usize) -> CsrMatrix {
+    lattice_laplacian(m, 0, &[]).0
+}
+
+/// [`particle_laplacian`] at "time step" `step`, like the PPE of moving particles: each weight
+/// scaled by `1 + 0.2 sin(0.05 step + 0.9 a + 1.3 b)` (`a`, `b` the two nodes' ids, so the
+/// operator is not symmetric), the nodes of `dirichlet` eliminated as well, and the unknowns in
+/// the order of the node ids rotated by `7 step` (the solver reorders its particles now and
+/// then). Returns the matrix and the node id of every row, its key.
+fn lattice_laplacian(m: usize, step: usize, dirichlet: &[usize]) -> (CsrMatrix, Vec<u32>) {
     let reach = 2.6f64;
     let k = reach.ceil() as isize;
-    let rows = m - 1; // the top row is eliminated
-    let id = |i: usize, j: usize| i * m + j;
+    let n = m * m;
+    let eliminated = |id: usize| id / m == m - 1 || dirichlet.contains(&id);
+    let unknowns: Vec<usize> = (0..n)
+        .map(|i| (i + 7 * step) % n)
+        .filter(|&id| !eliminated(id))
+        .collect();
+    let mut row_of = vec![usize::MAX; n];
+    for (r, &id) in unknowns.iter().enumerate() {
+        row_of[id] = r;
+    }
+    let t = 0.05 * step as f64;
     let mut e = Vec::new();
-    for i in 0..rows {
-        for j in 0..m {
-            let mut diag = 0.0;
-            let mut off = Vec::new();
-            for di in -k..=k {
-                for dj in -k..=k {
-                    let (ii, jj) = (i as isize + di, j as isize + dj);
-                    if (di, dj) == (0, 0)
-                        || ii < 0
-                        || jj < 0
-                        || ii >= m as isize
-                        || jj >= m as isize
-                    {
-                        continue;
-                    }
-                    let r = ((di * di + dj * dj) as f64).sqrt();
-                    if r >= reach {
-                        continue;
-                    }
-                    let w = (1.0 - r / reach).powi(4);
-                    diag += w;
-                    if (ii as usize) < rows {
-                        off.push((id(ii as usize, jj as usize), w));
-                    }
+    for (r, &id) in unknowns.iter().enumerate() {
+        let (i, j) = ((id / m) as isize, (id % m) as isize);
+        let mut diag = 0.0;
+        let mut off = Vec::new();
+        for di in -k..=k {
+            for dj in -k..=k {
+                let (ii, jj) = (i + di, j + dj);
+                if (di, dj) == (0, 0) || ii < 0 || jj < 0 || ii >= m as isize || jj >= m as isize {
+                    continue;
+                }
+                let dist = ((di * di + dj * dj) as f64).sqrt();
+                if dist >= reach {
+                    continue;
+                }
+                let other = ii as usize * m + jj as usize;
+                let w = (1.0 - dist / reach).powi(4)
+                    * if step == 0 {
+                        1.0
+                    } else {
+                        1.0 + 0.2 * (t + 0.9 * id as f64 + 1.3 * other as f64).sin()
+                    };
+                diag += w;
+                if row_of[other] != usize::MAX {
+                    off.push((row_of[other], w));
                 }
             }
-            e.push((id(i, j), id(i, j), 1.0));
-            for (c, w) in off {
-                e.push((id(i, j), c, -w / diag));
-            }
+        }
+        e.push((r, r, 1.0));
+        for (c, w) in off {
+            e.push((r, c, -w / diag));
         }
     }
-    csr(rows * m, &e)
+    let keys = unknowns.iter().map(|&id| id as u32).collect();
+    (csr(unknowns.len(), &e), keys)
 }
 
 fn mul(a: &CsrMatrix, x: &[f64]) -> Vec<f64> {
@@ -412,4 +431,241 @@ fn amg_falls_back_to_ilu0_where_it_does_not_converge() {
     let mut x = vec![0.0; p.rows()];
     s.solve(&p, &rhs(p.rows()), &mut x).unwrap();
     assert_eq!(s.amg_fallbacks(), 1);
+}
+
+/// Solves `a x = b` with `s` keyed by `keys` from a zero guess and checks the true residual
+/// independently; returns the iterations and `x`.
+fn keyed_solve(s: &mut BiCgStab, a: &CsrMatrix, keys: &[u32]) -> (usize, Vec<f64>) {
+    let b = rhs(a.rows());
+    let mut x = vec![0.0; a.rows()];
+    let info = s.solve_keyed(a, &b, &mut x, keys).unwrap();
+    let r: Vec<f64> = mul(a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    assert!(norm(&r) <= 1.01 * s.tolerance * norm(&b));
+    (info.iterations, x)
+}
+
+/// The systems of twelve "steps" of [`lattice_laplacian`] on a 48 x 48 lattice, the rows
+/// rotated and the weights drifting each step, and at every step two more nodes of the row under
+/// the eliminated top row eliminated as well (a free surface that moves).
+fn moving_systems() -> Vec<(CsrMatrix, Vec<u32>)> {
+    (0..12)
+        .map(|step| {
+            let dirichlet: Vec<usize> = (0..2 * step).map(|k| 46 * 48 + (k * 7) % 48).collect();
+            lattice_laplacian(48, step, &dirichlet)
+        })
+        .collect()
+}
+
+#[test]
+fn a_kept_hierarchy_serves_moving_systems_in_about_the_same_iterations() {
+    // Every solve meets the tolerance on its own system (checked in keyed_solve), whether its
+    // hierarchy was built for it or kept from an earlier system with other weights, fewer
+    // unknowns and another row order; the kept hierarchy costs at most one and a half times the
+    // iterations of building every time, plus two per solve (the rule that rebuilds it bounds
+    // it at that).
+    let systems = moving_systems();
+    //
+    // What a kept hierarchy serves worst are unknowns eliminated inside the domain (nodes that
+    // pin the pressure where its coarse levels still see unknowns): with 4 more scattered interior
+    // nodes eliminated per step, 6 iterations grew to 10-11 within four steps (measured); in the
+    // PPE those are the particles that the cavitation passes of a step turn into p = 0.
+    let mut fresh = BiCgStab::new(Preconditioner::Amg);
+    let mut kept = BiCgStab::new(Preconditioner::Amg);
+    kept.amg_reuse = 6;
+    let (mut it_fresh, mut it_kept) = (Vec::new(), Vec::new());
+    for (a, keys) in &systems {
+        it_fresh.push(keyed_solve(&mut fresh, a, keys).0);
+        it_kept.push(keyed_solve(&mut kept, a, keys).0);
+    }
+    eprintln!(
+        "iterations, built every solve: {it_fresh:?}; kept for up to 6: {it_kept:?}; \
+         hierarchies built {} and {}",
+        fresh.amg_builds(),
+        kept.amg_builds()
+    );
+    assert_eq!(fresh.amg_builds(), 12);
+    // Built at solves 1 and 7 unless a slow solve asked for more.
+    assert!(
+        (2..=6).contains(&kept.amg_builds()),
+        "{}",
+        kept.amg_builds()
+    );
+    for (f, k) in it_fresh.iter().zip(&it_kept) {
+        assert!(2 * k <= 3 * f + 4, "{k} kept against {f} built");
+    }
+    assert_eq!(kept.amg_fallbacks(), 0);
+}
+
+#[test]
+fn the_reuse_limit_and_unknown_keys_decide_when_a_hierarchy_is_built() {
+    let (a, keys) = lattice_laplacian(40, 0, &[]);
+    let mut s = BiCgStab::new(Preconditioner::Amg);
+    s.amg_reuse = 4;
+    // The same system ten times: built at solves 1, 5 and 9.
+    for _ in 0..10 {
+        keyed_solve(&mut s, &a, &keys);
+    }
+    assert_eq!(s.amg_builds(), 3);
+    // Keys it has never seen (every key moved by the lattice size): built anew at once.
+    let n = 40 * 40;
+    let foreign: Vec<u32> = keys.iter().map(|k| k + n).collect();
+    keyed_solve(&mut s, &a, &foreign);
+    assert_eq!(s.amg_builds(), 4);
+    // Just under the share of known keys it needs (AMG_REUSE_MIN_KNOWN): built anew.
+    let known = (mdbc_isph::linsolve::AMG_REUSE_MIN_KNOWN * keys.len() as f64).ceil() as usize - 1;
+    let mixed: Vec<u32> = (0..keys.len())
+        .map(|r| {
+            if r < known {
+                foreign[r]
+            } else {
+                foreign[r] + n
+            }
+        })
+        .collect();
+    keyed_solve(&mut s, &a, &mixed);
+    assert_eq!(s.amg_builds(), 5);
+    // Unkeyed solves always build, and a reuse of 1 (the default) builds every keyed solve.
+    s.solve(&a, &rhs(a.rows()), &mut vec![0.0; a.rows()])
+        .unwrap();
+    assert_eq!(s.amg_builds(), 6);
+    s.amg_reuse = 1;
+    keyed_solve(&mut s, &a, &keys);
+    keyed_solve(&mut s, &a, &keys);
+    assert_eq!(s.amg_builds(), 8);
+}
+
+#[test]
+fn forgetting_gives_the_solves_of_a_new_solver_bit_for_bit() {
+    let systems = moving_systems();
+    let mut s = BiCgStab::new(Preconditioner::Amg);
+    s.amg_reuse = 8;
+    for (a, keys) in &systems[..3] {
+        keyed_solve(&mut s, a, keys);
+    }
+    s.forget();
+    let mut new = BiCgStab::new(Preconditioner::Amg);
+    new.amg_reuse = 8;
+    for (a, keys) in &systems[3..] {
+        let (_, x1) = keyed_solve(&mut s, a, keys);
+        let (_, x2) = keyed_solve(&mut new, a, keys);
+        assert!(x1.iter().zip(&x2).all(|(u, v)| u.to_bits() == v.to_bits()));
+    }
+    // Without forgetting, the kept hierarchy of systems[2] serves systems[3]: a different
+    // (equally converged) answer, which is what the forgetting is for.
+    let mut kept = BiCgStab::new(Preconditioner::Amg);
+    kept.amg_reuse = 8;
+    for (a, keys) in &systems[..3] {
+        keyed_solve(&mut kept, a, keys);
+    }
+    let (_, x_kept) = keyed_solve(&mut kept, &systems[3].0, &systems[3].1);
+    let mut again = BiCgStab::new(Preconditioner::Amg);
+    let (_, x_new) = keyed_solve(&mut again, &systems[3].0, &systems[3].1);
+    assert!(x_kept
+        .iter()
+        .zip(&x_new)
+        .any(|(u, v)| u.to_bits() != v.to_bits()));
+}
+
+#[test]
+fn kept_hierarchies_are_bit_identical_for_any_thread_count() {
+    let systems = moving_systems();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = BiCgStab::new(Preconditioner::Amg);
+            s.amg_reuse = 5;
+            systems
+                .iter()
+                .flat_map(|(a, keys)| keyed_solve(&mut s, a, keys).1)
+                .collect::<Vec<f64>>()
+        })
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert!(one
+            .iter()
+            .zip(&other)
+            .all(|(u, v)| u.to_bits() == v.to_bits()));
+    }
+}
+
+#[test]
+fn keys_of_the_wrong_length_are_refused_and_the_solver_goes_on() {
+    let (a, keys) = lattice_laplacian(20, 0, &[]);
+    let mut s = BiCgStab::new(Preconditioner::Amg);
+    s.amg_reuse = 4;
+    let b = rhs(a.rows());
+    let mut x = vec![0.0; a.rows()];
+    let e = s.solve_keyed(&a, &b, &mut x, &keys[1..]).unwrap_err();
+    assert!(matches!(e, SolveError::Dimension(_)), "{e}");
+    assert!(e.to_string().contains("keys"), "{e}");
+    // Keys given twice keep nothing (each solve builds) but solve all the same.
+    let twice = vec![3u32; a.rows()];
+    keyed_solve(&mut s, &a, &twice);
+    keyed_solve(&mut s, &a, &twice);
+    assert_eq!(s.amg_builds(), 2);
+    keyed_solve(&mut s, &a, &keys);
+    keyed_solve(&mut s, &a, &keys);
+    assert_eq!(s.amg_builds(), 3);
+}
+
+/// 5-point `-Δ` on `m x m` nodes with the y couplings `eps` times the x couplings, row-scaled
+/// to a unit diagonal (Dirichlet boundary eliminated): smoothed aggregation coarsens it along
+/// x lines, which a hierarchy built for the isotropic [`poisson`] does not.
+fn anisotropic_poisson(m: usize, eps: f64) -> CsrMatrix {
+    let id = |i: usize, j: usize| i * m + j;
+    let (wx, wy) = (0.5 / (1.0 + eps), 0.5 * eps / (1.0 + eps));
+    let mut e = Vec::new();
+    for i in 0..m {
+        for j in 0..m {
+            e.push((id(i, j), id(i, j), 1.0));
+            if i > 0 {
+                e.push((id(i, j), id(i - 1, j), -wy));
+            }
+            if i + 1 < m {
+                e.push((id(i, j), id(i + 1, j), -wy));
+            }
+            if j > 0 {
+                e.push((id(i, j), id(i, j - 1), -wx));
+            }
+            if j + 1 < m {
+                e.push((id(i, j), id(i, j + 1), -wx));
+            }
+        }
+    }
+    csr(m * m, &e)
+}
+
+#[test]
+fn a_kept_hierarchy_that_slows_down_is_built_anew() {
+    // A hierarchy built for the isotropic Laplacian serves the same unknowns' strongly
+    // anisotropic operator: that solve takes more than one and a half times the first's
+    // iterations plus two, so the next system gets a hierarchy of its own, and with it exactly
+    // the solve of a new solver.
+    let m = 40;
+    let keys: Vec<u32> = (0..(m * m) as u32).collect();
+    let iso = poisson(m);
+    let aniso = anisotropic_poisson(m, 1e-3);
+    let mut s = BiCgStab::new(Preconditioner::Amg);
+    s.amg_reuse = 10;
+    let (first, _) = keyed_solve(&mut s, &iso, &keys);
+    let (slow, _) = keyed_solve(&mut s, &aniso, &keys);
+    assert_eq!(s.amg_builds(), 1);
+    let (rebuilt, x) = keyed_solve(&mut s, &aniso, &keys);
+    assert_eq!(s.amg_builds(), 2);
+    let mut new = BiCgStab::new(Preconditioner::Amg);
+    let (own, x_new) = keyed_solve(&mut new, &aniso, &keys);
+    eprintln!(
+        "isotropic {first}, anisotropic with its hierarchy {slow}, rebuilt {rebuilt}, own {own}"
+    );
+    assert!(2 * slow > 3 * first + 4, "{slow} against {first}");
+    assert_eq!(rebuilt, own);
+    assert!(x
+        .iter()
+        .zip(&x_new)
+        .all(|(u, v)| u.to_bits() == v.to_bits()));
 }

@@ -247,6 +247,16 @@ fn params_defaults_and_validation() {
             "ppe_max_iterations",
         ),
         (
+            Box::new(|p| p.ppe_amg_reuse = 0),
+            MdbcStatus::InvalidParameter,
+            "ppe_amg_reuse",
+        ),
+        (
+            Box::new(|p| p.ppe_amg_reuse = -3),
+            MdbcStatus::InvalidParameter,
+            "ppe_amg_reuse",
+        ),
+        (
             Box::new(|p| p.time_stepping = 2),
             MdbcStatus::InvalidArgument,
             "time_stepping",

@@ -98,6 +98,40 @@ fn a_dropped_solver_restored_from_its_checkpoint_continues_bit_for_bit() {
 }
 
 #[test]
+fn with_kept_amg_hierarchies_a_restored_solver_continues_bit_for_bit() {
+    // With `ppe_amg_reuse` an AMG hierarchy serves several steps; taking a state makes the
+    // solver build anew at its next step, as a solver restored from the state (which has none)
+    // does, so the two go on alike: 30 steps, a state taken, 30 steps, against the state
+    // restored into a new solver and 30 steps. Both cross a reordering of the particles.
+    let (case, _) = coarse_dambreak(&[
+        ("parameters.ppe_preconditioner", "amg"),
+        ("parameters.ppe_amg_reuse", "8"),
+    ]);
+    let mut straight = case.build_solver().unwrap();
+    for _ in 0..30 {
+        straight.step().unwrap();
+    }
+    let state = straight.checkpoint_state();
+    for _ in 0..30 {
+        straight.step().unwrap();
+    }
+    let mut resumed = case.build_solver().unwrap();
+    resumed.restore_state(state).unwrap();
+    for _ in 0..30 {
+        resumed.step().unwrap();
+    }
+    assert!(straight.particles().velocity.iter().any(|v| v.norm() > 0.1));
+    assert_same_fields(&straight, &resumed);
+    // Without the state taken at step 30 the hierarchy of an earlier step serves step 31: the
+    // same flow to the solver's tolerance, not the same bits (what the forgetting is for).
+    let mut untaken = case.build_solver().unwrap();
+    for _ in 0..60 {
+        untaken.step().unwrap();
+    }
+    assert_ne!(state_bytes(&untaken), state_bytes(&straight));
+}
+
+#[test]
 fn checkpoints_reject_damage_and_other_cases() {
     let (case, _) = coarse_dambreak(&[]);
     let mut solver = case.build_solver().unwrap();

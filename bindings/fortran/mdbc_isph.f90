@@ -97,6 +97,7 @@ module mdbc_isph
     integer(c_int32_t) :: turbulence
     real(c_double) :: turbulence_k0
     real(c_double) :: turbulence_eps0
+    integer(c_int32_t) :: ppe_amg_reuse
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

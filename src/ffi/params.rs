@@ -140,6 +140,9 @@ pub struct MdbcParams {
     pub turbulence_k0: f64,
     /// Initial dissipation rate epsilon of the fluid, m^2/s^3 (> 0). Default 1e-6.
     pub turbulence_eps0: f64,
+    /// With the AMG preconditioner, the most PPE solves one AMG hierarchy serves before it is
+    /// built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 1.
+    pub ppe_amg_reuse: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -213,6 +216,7 @@ impl From<&Parameters> for MdbcParams {
             } as i32,
             turbulence_k0: p.turbulence_k0,
             turbulence_eps0: p.turbulence_eps0,
+            ppe_amg_reuse: c_count(p.ppe_amg_reuse),
         }
     }
 }
@@ -304,6 +308,7 @@ impl MdbcParams {
             turbulence,
             turbulence_k0: self.turbulence_k0,
             turbulence_eps0: self.turbulence_eps0,
+            ppe_amg_reuse: count(self.ppe_amg_reuse, "ppe_amg_reuse")?,
             ..Parameters::default()
         };
         p.validate()

@@ -35,6 +35,19 @@
 //! each row in storage order, and the set-up is sequential or row-parallel with per-row sums in
 //! a fixed order: the result does not depend on the thread count.
 //!
+//! # Reuse
+//!
+//! [`Amg::setup_keyed`] lets one hierarchy serve a run of systems whose rows carry stable keys
+//! (the PPE's particle ids), as consecutive time steps' systems differ little: the finest level
+//! is the new matrix with its own inverse diagonal (and the built-for system's spectral radius
+//! for the damping), the prolongator to the next level is the built one with its rows taken by
+//! key (rows of new keys get none: the smoother alone treats them), and the coarser levels,
+//! which make up most of the set-up's cost (the Galerkin products), are kept. It is built anew
+//! after [`Amg::reuse_limit`] systems, after a solve that took more than one and a half times the
+//! iterations of the first plus two, or when fewer than [`REUSE_MIN_KNOWN`] of the keys are
+//! known. What a kept hierarchy serves worst is unknowns eliminated inside the domain (Dirichlet
+//! points its coarse levels do not know).
+//!
 //! Unlike ILU(0), whose iterations grow with the number of unknowns (like `1/dx` for a
 //! Laplacian), the number of Krylov iterations with this preconditioner stays nearly constant as
 //! the particle count grows, and its application runs in parallel (the aggregation of the
@@ -251,6 +264,8 @@ struct Level {
     a: Csr,
     /// `omega / a_ii` of the damped Jacobi smoother.
     scaled_inv_diag: Vec<f64>,
+    /// Spectral-radius estimate of `D^-1 A` (`omega = 4 / (3 rho)`).
+    rho: f64,
     /// Prolongation from the next coarser level (`n x n_coarse`); empty on the coarsest level.
     p: Csr,
     /// Restriction to the next coarser level (`P^T`).
@@ -280,10 +295,43 @@ pub struct Amg {
     pub pre_sweeps: usize,
     /// Jacobi sweeps after the coarse-grid correction. Default 2.
     pub post_sweeps: usize,
+    /// Most systems one hierarchy serves through [`Amg::setup_keyed`] before it is built anew
+    /// (the one it was built for included). Default 1: every set-up builds.
+    pub reuse_limit: usize,
     levels: Vec<Level>,
     coarse: Option<CoarseLu>,
     /// `1 / a_ii` of the matrix given to [`Amg::setup`]: the hierarchy is built for `D^-1 A`.
     row_scale: Vec<f64>,
+    /// What a keyed set-up keeps to serve later systems.
+    frozen: Option<Frozen>,
+}
+
+/// A hierarchy kept for later systems by [`Amg::setup_keyed`]: its coarse levels serve them
+/// unchanged, its finest prolongator is re-indexed to their rows by key.
+#[derive(Clone, Debug)]
+struct Frozen {
+    /// Row of the built-for matrix of every key, [`FREE`] for a key it did not have.
+    row_of_key: Vec<u32>,
+    /// The finest prolongator as built, rows in the built-for matrix's order.
+    p: Csr,
+    /// Spectral-radius estimate of the built-for `D^-1 A`, kept for the smoother's damping.
+    rho: f64,
+    /// Systems served, the built-for one included.
+    served: usize,
+    /// Krylov iterations of the solve with the built-for system.
+    first_iterations: Option<usize>,
+    /// Krylov iterations of the latest solve.
+    last_iterations: usize,
+}
+
+/// Fewest rows of a system, as a fraction, whose keys a kept hierarchy must know to serve it.
+pub const REUSE_MIN_KNOWN: f64 = 0.9;
+
+/// Whether a hierarchy whose first solve took `first` iterations has slowed down too much to
+/// serve again after a solve of `last` iterations: more than one and a half times `first`, plus
+/// two (so that a hierarchy whose first solve took 4 iterations is rebuilt after one of 9).
+fn slowed_down(first: usize, last: usize) -> bool {
+    2 * last > 3 * first + 4
 }
 
 impl Default for Amg {
@@ -293,9 +341,11 @@ impl Default for Amg {
             coarse_size: 128,
             pre_sweeps: 2,
             post_sweeps: 2,
+            reuse_limit: 1,
             levels: Vec::new(),
             coarse: None,
             row_scale: Vec::new(),
+            frozen: None,
         }
     }
 }
@@ -333,29 +383,134 @@ impl Amg {
     pub(crate) fn setup_csr(&mut self, a: &CsrRef<'_>) -> Result<(), SolveError> {
         self.levels.clear();
         self.coarse = None;
+        self.frozen = None;
         if a.nrows > u32::MAX as usize {
             return Err(SolveError::Dimension(format!(
                 "AMG: {} unknowns, more than its 32-bit indices hold",
                 a.nrows
             )));
         }
-        let mut fine = Csr::from_ref(a);
-        let r = jacobi_data(&fine, 0).and_then(|(inv, _)| {
-            for (i, &s) in inv.iter().enumerate() {
-                let (b, e) = (fine.indptr[i], fine.indptr[i + 1]);
-                for v in &mut fine.values[b..e] {
-                    *v *= s;
-                }
-            }
+        let r = row_scaled(a).and_then(|(fine, inv)| {
             self.row_scale = inv;
             self.build(fine)
         });
         if r.is_err() {
-            self.levels.clear();
-            self.coarse = None;
-            self.row_scale.clear();
+            self.forget();
         }
         r
+    }
+
+    /// Set-up for a system whose rows carry keys (`keys[i]` names row `i`, the same key the same
+    /// unknown from one system to the next, such as a particle's id), which may serve it with the
+    /// hierarchy of an earlier keyed system: the finest level is that of `a` (its operator and
+    /// smoother, rebuilt), the prolongator to the next level is the kept one with its rows
+    /// re-indexed by key (rows of keys it did not have are left out of the coarse correction),
+    /// and the coarser levels are the kept ones. The hierarchy is built anew when there is none,
+    /// when it has served [`Amg::reuse_limit`] systems, when the latest solve with it took more
+    /// than one and a half times the iterations of its first plus two
+    /// ([`Amg::record_iterations`]), or when fewer than [`REUSE_MIN_KNOWN`] of `a`'s keys are
+    /// known to it. Which of the two happens depends on the systems and iterations since the
+    /// last build alone; [`Amg::forget`] starts afresh. Returns whether it built.
+    ///
+    /// # Errors
+    ///
+    /// As [`Amg::setup`], and [`SolveError::Dimension`] when `keys` does not have a key per row.
+    pub(crate) fn setup_keyed(&mut self, a: &CsrRef<'_>, keys: &[u32]) -> Result<bool, SolveError> {
+        if keys.len() != a.nrows {
+            return Err(SolveError::Dimension(format!(
+                "AMG: {} row keys for a matrix of {} rows",
+                keys.len(),
+                a.nrows
+            )));
+        }
+        let reuse = self.reuse_limit > 1
+            && self.frozen.as_ref().is_some_and(|f| {
+                f.served < self.reuse_limit
+                    && f.first_iterations
+                        .map_or(true, |first| !slowed_down(first, f.last_iterations))
+            });
+        if reuse {
+            match self.refresh_finest(a, keys) {
+                Ok(true) => return Ok(false),
+                Ok(false) => {}
+                Err(e) => {
+                    self.forget();
+                    return Err(e);
+                }
+            }
+        }
+        self.setup_csr(a)?;
+        if self.reuse_limit > 1 && self.levels.len() > 1 {
+            self.frozen = freeze(keys, &self.levels[0]);
+        }
+        Ok(true)
+    }
+
+    /// Serves `a` with the kept hierarchy (see [`Amg::setup_keyed`]); `Ok(false)` when too few
+    /// of its keys are known.
+    fn refresh_finest(&mut self, a: &CsrRef<'_>, keys: &[u32]) -> Result<bool, SolveError> {
+        let Some(frozen) = self.frozen.as_mut() else {
+            return Ok(false);
+        };
+        let known = |k: u32| {
+            frozen
+                .row_of_key
+                .get(k as usize)
+                .copied()
+                .filter(|&r| r != FREE)
+        };
+        let n_known = keys.iter().filter(|&&k| known(k).is_some()).count();
+        if (n_known as f64) < REUSE_MIN_KNOWN * a.nrows as f64 {
+            return Ok(false);
+        }
+        let (fine, inv) = row_scaled(a)?;
+        // `D^-1 A` of the new system has unit diagonal like the old: its own inverse diagonal
+        // is 1 up to rounding, and the kept spectral radius damps the smoother.
+        let (inv_diag, _) = inverse_diagonal(&fine, 0)?;
+        let omega = 4.0 / (3.0 * frozen.rho);
+        let n_coarse = frozen.p.ncols;
+        let kept = &frozen.p;
+        let p = build_rows(a.nrows, n_coarse, |i, acc| {
+            if let Some(r) = known(keys[i]) {
+                let (cols, vals) = kept.row(r as usize);
+                for (&c, &v) in cols.iter().zip(vals) {
+                    acc.add(c, v);
+                }
+            }
+        });
+        let r = p.transpose();
+        frozen.served += 1;
+        self.row_scale = inv;
+        self.levels[0] = Level {
+            a: fine,
+            scaled_inv_diag: inv_diag.iter().map(|d| omega * d).collect(),
+            rho: frozen.rho,
+            p,
+            r,
+        };
+        Ok(true)
+    }
+
+    /// Records the Krylov iterations of a solve with the current hierarchy, for the rebuild rule
+    /// of [`Amg::setup_keyed`].
+    pub(crate) fn record_iterations(&mut self, iterations: usize) {
+        if let Some(f) = self.frozen.as_mut() {
+            f.first_iterations.get_or_insert(iterations);
+            f.last_iterations = iterations;
+        }
+    }
+
+    /// Drops the hierarchy (and what [`Amg::setup_keyed`] kept): the next set-up builds.
+    pub fn forget(&mut self) {
+        self.levels.clear();
+        self.coarse = None;
+        self.row_scale.clear();
+        self.frozen = None;
+    }
+
+    /// Whether [`Amg::setup_keyed`] keeps a hierarchy to serve the next keyed system with.
+    pub fn is_kept(&self) -> bool {
+        self.frozen.is_some()
     }
 
     fn build(&mut self, mut a: Csr) -> Result<(), SolveError> {
@@ -378,6 +533,7 @@ impl Amg {
                 self.levels.push(Level {
                     a,
                     scaled_inv_diag,
+                    rho,
                     p: Csr::default(),
                     r: Csr::default(),
                 });
@@ -389,6 +545,7 @@ impl Amg {
             self.levels.push(Level {
                 a,
                 scaled_inv_diag,
+                rho,
                 p,
                 r,
             });
@@ -539,6 +696,13 @@ fn jacobi_sweep(level: &Level, x: &mut [f64], b: &[f64], t: &mut [f64]) {
 /// Inverse diagonal and an estimate of the spectral radius of `D^-1 A`: power iteration,
 /// capped by the Gershgorin bound.
 fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
+    let (inv, bound) = inverse_diagonal(a, depth)?;
+    let rho = power_estimate(a, &inv, bound);
+    Ok((inv, rho))
+}
+
+/// `1 / a_ii` of every row and the Gershgorin bound on the spectral radius of `D^-1 A`.
+fn inverse_diagonal(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
     let row = |i: usize| -> Result<(f64, f64), SolveError> {
         let (cols, vals) = a.row(i);
         let mut d = 0.0;
@@ -583,8 +747,7 @@ fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
     if !(bound.is_finite() && bound > 0.0) {
         bound = 1.0;
     }
-    let rho = power_estimate(a, &inv, bound);
-    Ok((inv, rho))
+    Ok((inv, bound))
 }
 
 /// Estimate of the spectral radius of `D^-1 A` by power iteration, at most `bound`.
@@ -750,4 +913,41 @@ fn coarse_lu(a: &Csr, depth: usize) -> Result<CoarseLu, SolveError> {
         )));
     }
     Ok(CoarseLu(lu))
+}
+
+/// `D^-1 A` and `D^-1`: `a` with every row divided by its diagonal.
+fn row_scaled(a: &CsrRef<'_>) -> Result<(Csr, Vec<f64>), SolveError> {
+    let mut fine = Csr::from_ref(a);
+    let (inv, _) = inverse_diagonal(&fine, 0)?;
+    for (i, &s) in inv.iter().enumerate() {
+        let (b, e) = (fine.indptr[i], fine.indptr[i + 1]);
+        for v in &mut fine.values[b..e] {
+            *v *= s;
+        }
+    }
+    Ok((fine, inv))
+}
+
+/// What [`Amg::setup_keyed`] keeps of a hierarchy built for rows named `keys` with finest level
+/// `fine`; `None` (nothing kept) for keys given twice or too large to index densely.
+fn freeze(keys: &[u32], fine: &Level) -> Option<Frozen> {
+    let max = keys.iter().copied().max().unwrap_or(0) as usize;
+    if max > 4 * keys.len() + 1024 {
+        return None;
+    }
+    let mut row_of_key = vec![FREE; max + 1];
+    for (i, &k) in keys.iter().enumerate() {
+        if row_of_key[k as usize] != FREE {
+            return None;
+        }
+        row_of_key[k as usize] = i as u32;
+    }
+    Some(Frozen {
+        row_of_key,
+        p: fine.p.clone(),
+        rho: fine.rho,
+        served: 1,
+        first_iterations: None,
+        last_iterations: 0,
+    })
 }

@@ -48,7 +48,16 @@ pub struct BiCgStab {
     /// same initial guess (the iterations of both are reported). Default true. The decision
     /// depends on the system alone, so results stay reproducible.
     pub fallback_to_ilu: bool,
+    /// With [`Preconditioner::Amg`]: the most systems one AMG hierarchy serves in
+    /// [`LinearSolver::solve_keyed`] (the one it was built for included) before it is built anew;
+    /// a kept hierarchy keeps its coarse levels, re-indexes its finest prolongator to the new
+    /// system's rows by key and smooths with the new matrix (see `Amg::setup_keyed` in
+    /// `src/linsolve/amg.rs` for when it is built anew sooner). A kept hierarchy that does not
+    /// converge within [`AMG_FALLBACK_ITERATIONS`] is built anew for the system before ILU(0)
+    /// is tried. Default 1: every solve builds its own hierarchy.
+    pub amg_reuse: usize,
     fallbacks: u64,
+    amg_builds: u64,
     jacobi: Jacobi,
     ilu: Ilu0,
     amg: Amg,
@@ -102,7 +111,9 @@ impl BiCgStab {
             ilu: Ilu0::default(),
             amg: Amg::default(),
             fallback_to_ilu: true,
+            amg_reuse: 1,
             fallbacks: 0,
+            amg_builds: 0,
             work: Workspace::default(),
         }
     }
@@ -129,11 +140,26 @@ impl BiCgStab {
         super::check_system(a, b, x)
     }
 
+    /// AMG set-up for the system `a`: keyed (possibly served by the kept hierarchy) when `keys`
+    /// are given. Returns whether the hierarchy was built for `a`.
+    fn setup_amg(&mut self, a: &CsrRef<'_>, keys: Option<&[u32]>) -> Result<bool, SolveError> {
+        self.amg.reuse_limit = self.amg_reuse.max(1);
+        let built = match keys {
+            Some(k) => self.amg.setup_keyed(a, k),
+            None => self.amg.setup_csr(a).map(|()| true),
+        };
+        if let Ok(true) = built {
+            self.amg_builds += 1;
+        }
+        built
+    }
+
     fn solve_csr(
         &mut self,
         a: &CsrRef<'_>,
         b: &[f64],
         x: &mut [f64],
+        keys: Option<&[u32]>,
     ) -> Result<SolveInfo, SolveError> {
         let n = a.nrows;
         let b_norm = norm2(b);
@@ -148,29 +174,58 @@ impl BiCgStab {
         let tol_abs = self.tolerance * b_norm;
         let pc = self.preconditioner;
         if pc == Preconditioner::Amg && self.fallback_to_ilu {
-            // AMG first, within AMG_FALLBACK_ITERATIONS; if its hierarchy cannot be built or the
-            // iteration does not converge, ILU(0) from the same initial guess with the rest of
-            // the budget.
+            // AMG first, within AMG_FALLBACK_ITERATIONS; a kept hierarchy that does not converge
+            // is built anew for this system and tried once more; if the hierarchy cannot be built
+            // or the iteration does not converge, ILU(0) from the same initial guess with the rest
+            // of the budget.
             let x0 = x.to_vec();
             let budget = self.max_iterations.min(AMG_FALLBACK_ITERATIONS);
-            let first = self
-                .amg
-                .setup_csr(a)
-                .and_then(|()| self.run(a, b, x, pc, budget, b_norm, tol_abs));
-            let used = match &first {
-                Ok(_) => return first,
-                Err(SolveError::NotConverged { iterations, .. })
-                | Err(SolveError::Breakdown { iterations, .. }) => *iterations,
-                Err(SolveError::Preconditioner(_)) => 0,
-                Err(_) => return first,
+            let mut used = 0;
+            let mut fresh_tried = false;
+            let last_error = loop {
+                let result = self.setup_amg(a, if fresh_tried { None } else { keys });
+                let built = matches!(result, Ok(true));
+                let first = result.and_then(|_| {
+                    self.run(
+                        a,
+                        b,
+                        x,
+                        pc,
+                        budget.min(self.max_iterations - used),
+                        b_norm,
+                        tol_abs,
+                    )
+                });
+                let error = match first {
+                    Ok(info) => {
+                        self.amg.record_iterations(info.iterations);
+                        return Ok(SolveInfo {
+                            iterations: info.iterations + used,
+                            ..info
+                        });
+                    }
+                    Err(e) => e,
+                };
+                match &error {
+                    SolveError::NotConverged { iterations, .. }
+                    | SolveError::Breakdown { iterations, .. } => used += *iterations,
+                    SolveError::Preconditioner(_) => {}
+                    _ => return Err(error),
+                }
+                self.amg.forget();
+                if built || fresh_tried || used >= self.max_iterations {
+                    break error;
+                }
+                x.copy_from_slice(&x0);
+                fresh_tried = true;
             };
             let rest = self.max_iterations.saturating_sub(used);
             if rest == 0 {
                 // The whole budget went to AMG.
-                return first;
+                return Err(last_error);
             }
-            self.fallbacks += 1;
             x.copy_from_slice(&x0);
+            self.fallbacks += 1;
             self.ilu.factor_csr(a)?;
             return self
                 .run(a, b, x, Preconditioner::Ilu0, rest, b_norm, tol_abs)
@@ -193,9 +248,18 @@ impl BiCgStab {
             Preconditioner::None => {}
             Preconditioner::Jacobi => self.jacobi.update_csr(a)?,
             Preconditioner::Ilu0 => self.ilu.factor_csr(a)?,
-            Preconditioner::Amg => self.amg.setup_csr(a)?,
+            Preconditioner::Amg => {
+                self.setup_amg(a, keys)?;
+            }
         }
-        self.run(a, b, x, pc, self.max_iterations, b_norm, tol_abs)
+        let result = self.run(a, b, x, pc, self.max_iterations, b_norm, tol_abs);
+        if pc == Preconditioner::Amg {
+            match &result {
+                Ok(info) => self.amg.record_iterations(info.iterations),
+                Err(_) => self.amg.forget(),
+            }
+        }
+        result
     }
 
     /// Runs [`BiCgStab::iterate`] with the workspace taken out of `self` for the duration.
@@ -219,6 +283,12 @@ impl BiCgStab {
     /// Solves that fell back from AMG to ILU(0) since the solver was made.
     pub fn amg_fallbacks(&self) -> u64 {
         self.fallbacks
+    }
+
+    /// AMG hierarchies built since the solver was made (with [`BiCgStab::amg_reuse`] above 1,
+    /// fewer than the AMG solves).
+    pub fn amg_builds(&self) -> u64 {
+        self.amg_builds
     }
 
     fn precondition(&self, pc: Preconditioner, r: &[f64], z: &mut [f64], amg: &mut AmgWork) {
@@ -391,7 +461,38 @@ impl LinearSolver for BiCgStab {
     /// `max_iterations` is reached.
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
         self.check_inputs(a, b, x)?;
-        with_csr(a, |m| self.solve_csr(m, b, x))
+        with_csr(a, |m| self.solve_csr(m, b, x, None))
+    }
+
+    /// As [`BiCgStab::solve`]; with [`Preconditioner::Amg`] and [`BiCgStab::amg_reuse`] above 1,
+    /// the AMG hierarchy of an earlier keyed system may serve this one (see
+    /// [`BiCgStab::amg_reuse`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`BiCgStab::solve`], and [`SolveError::Dimension`] when `keys` does not have one key
+    /// per row.
+    fn solve_keyed(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+        keys: &[u32],
+    ) -> Result<SolveInfo, SolveError> {
+        self.check_inputs(a, b, x)?;
+        if keys.len() != a.rows() {
+            return Err(SolveError::Dimension(format!(
+                "{} row keys for a matrix of {} rows",
+                keys.len(),
+                a.rows()
+            )));
+        }
+        with_csr(a, |m| self.solve_csr(m, b, x, Some(keys)))
+    }
+
+    /// Drops the kept AMG hierarchy.
+    fn forget(&mut self) {
+        self.amg.forget();
     }
 
     fn name(&self) -> String {

@@ -15,7 +15,7 @@ pub mod vecops;
 #[cfg(feature = "petsc")]
 pub mod petsc;
 
-pub use amg::{Amg, MAX_LEVELS as AMG_MAX_LEVELS};
+pub use amg::{Amg, MAX_LEVELS as AMG_MAX_LEVELS, REUSE_MIN_KNOWN as AMG_REUSE_MIN_KNOWN};
 pub use bicgstab::{BiCgStab, AMG_FALLBACK_ITERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{Ilu0, Jacobi, Preconditioner};
@@ -112,6 +112,31 @@ pub trait LinearSolver: Send {
     fn solve(&mut self, a: &CsrMatrix, b: &[Real], x: &mut [Real])
         -> Result<SolveInfo, SolveError>;
 
+    /// Solves `A x = b` like [`LinearSolver::solve`], row `i` of `a` named by `keys[i]`: the same
+    /// key for the same unknown from one system to the next (the PPE passes particle ids). A
+    /// solver may keep work from one keyed solve to serve the next, matching rows by key (the
+    /// native solver keeps its AMG hierarchy, [`BiCgStab::amg_reuse`]); what it keeps depends on
+    /// the systems since the last [`LinearSolver::forget`] alone. The default ignores the keys.
+    ///
+    /// # Errors
+    ///
+    /// As [`LinearSolver::solve`]; an implementation that uses the keys may also reject a
+    /// `keys` whose length is not the number of rows ([`SolveError::Dimension`]).
+    fn solve_keyed(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[Real],
+        x: &mut [Real],
+        keys: &[u32],
+    ) -> Result<SolveInfo, SolveError> {
+        let _ = keys;
+        self.solve(a, b, x)
+    }
+
+    /// Drops whatever the solver keeps from one keyed solve to the next, so that the next solve is
+    /// the one a newly made solver would do. The default keeps nothing.
+    fn forget(&mut self) {}
+
     /// Short human-readable name, e.g. `"bicgstab+ilu0"`.
     fn name(&self) -> String;
 }
@@ -157,6 +182,11 @@ pub fn backend_by_name(
 /// The native BiCGStab configured from `params`, as [`Solver`](crate::Solver) builds it.
 fn native_from_params(params: &crate::Parameters) -> Result<BiCgStab, String> {
     check_ppe_params(params)?;
+    Ok(native_solver(params))
+}
+
+/// The native BiCGStab with the PPE settings of `params`, unchecked.
+pub(crate) fn native_solver(params: &crate::Parameters) -> BiCgStab {
     let mut linear = BiCgStab::default();
     linear.tolerance = params.ppe_tolerance;
     linear.max_iterations = params.ppe_max_iterations;
@@ -165,7 +195,8 @@ fn native_from_params(params: &crate::Parameters) -> Result<BiCgStab, String> {
         crate::params::PpePreconditioner::Ilu0 => Preconditioner::Ilu0,
         crate::params::PpePreconditioner::Amg => Preconditioner::Amg,
     };
-    Ok(linear)
+    linear.amg_reuse = params.ppe_amg_reuse;
+    linear
 }
 
 /// The checks [`Parameters::validate`](crate::Parameters::validate) makes on the PPE settings.
