@@ -126,7 +126,8 @@ pub enum CheckpointError {
 
 impl SolverState {
     /// Checks that this state can be restored into `solver`: same parameters, same numbers of
-    /// fluid particles, dummies, edge points and walls (with the same ids).
+    /// fluid particles (at most as many with `remove_escaped_fluid`), dummies, edge points and
+    /// walls (with the same ids).
     pub fn check_compatible(&self, solver: &Solver) -> Result<(), CheckpointError> {
         let mismatch = |m: String| Err(CheckpointError::Mismatch(m));
         if &self.parameters != solver.parameters() {
@@ -134,7 +135,13 @@ impl SolverState {
             return mismatch(format!("parameter `{field}` differs"));
         }
         let (p, q) = (&self.particles, solver.particles());
-        if p.n_fluid != q.n_fluid || p.len() != q.len() {
+        // With `remove_escaped_fluid` a state may hold fewer fluid particles than the case.
+        let fluid_ok = if self.parameters.remove_escaped_fluid {
+            p.n_fluid <= q.n_fluid
+        } else {
+            p.n_fluid == q.n_fluid
+        };
+        if !fluid_ok || p.n_dummy() != q.n_dummy() {
             return mismatch(format!(
                 "{} fluid particles and {} dummies in the checkpoint, {} and {} in the case",
                 p.n_fluid,
@@ -560,7 +567,7 @@ fn check_lengths(p: &Particles, b: &Boundary) -> Result<(), CheckpointError> {
         && b.edge_of.iter().all(|&e| e < b.edges.len())
         && b.wall_of.iter().all(|&w| w < b.walls.len())
         && b.edge_wall.iter().all(|&w| w < b.walls.len())
-        && p.id.iter().all(|&i| (i as usize) < n);
+        && ids_distinct(&p.id);
     if ok {
         Ok(())
     } else {
@@ -568,6 +575,14 @@ fn check_lengths(p: &Particles, b: &Boundary) -> Result<(), CheckpointError> {
             "the particle and wall arrays have inconsistent lengths".into(),
         ))
     }
+}
+
+/// Whether no id is given twice (ids need not be below the particle count: particles removed by
+/// `remove_escaped_fluid` leave gaps).
+fn ids_distinct(ids: &[u32]) -> bool {
+    let mut sorted = ids.to_vec();
+    sorted.sort_unstable();
+    sorted.windows(2).all(|w| w[0] != w[1])
 }
 
 /// Writes a checkpoint to `path` atomically (a temporary file renamed over it).

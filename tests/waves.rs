@@ -503,6 +503,29 @@ fn escaped_fluid_is_removed_and_counted_when_asked() {
     let f = lenient.fields();
     assert_eq!(f.position.len(), p.len());
     assert_eq!(f.kind.iter().filter(|&&k| k == 0).count(), p.n_fluid);
+    // A checkpoint after the removal (ids with gaps, fewer fluid particles than the case)
+    // reads back and restores into a new solver of the case, which goes on bit for bit.
+    use mdbc_isph::checkpoint::{self, Checkpoint};
+    let bytes = checkpoint::encode(&Checkpoint::new(lenient.checkpoint_state()));
+    let state = checkpoint::decode(&bytes).unwrap().state;
+    let mut resumed = Solver::new(params(true), &g).unwrap();
+    resumed.restore_state(state).unwrap();
+    for _ in 0..5 {
+        lenient.step().unwrap();
+        resumed.step().unwrap();
+    }
+    let (a, b) = (lenient.particles(), resumed.particles());
+    assert_eq!(a.id, b.id);
+    assert!(a
+        .position
+        .iter()
+        .zip(&b.position)
+        .all(|(u, v)| u.x.to_bits() == v.x.to_bits() && u.y.to_bits() == v.y.to_bits()));
+    // A state holding an id twice is refused.
+    let mut twice = lenient.checkpoint_state();
+    twice.particles.id[1] = twice.particles.id[0];
+    let e = checkpoint::decode(&checkpoint::encode(&Checkpoint::new(twice))).unwrap_err();
+    assert!(e.to_string().contains("inconsistent"), "{e}");
 }
 
 #[test]
