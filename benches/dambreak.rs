@@ -1,12 +1,15 @@
 //! Cost of the time step on the Lobovsky et al. (2014) dam break.
 //!
 //! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]
-//! [--precond ilu0|amg|jacobi] [--steps N]` prints one table
+//! [--precond ilu0|amg|jacobi] [--amg-reuse N] [--steps N]` prints one table
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
 //! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
 //! table of the time per stage of the step (`Solver::stage_times`), and the peak resident set
 //! (VmHWM of /proc/self/status, Linux) per particle. `--steps N` stops after N steps (for the
-//! finest resolutions of a scaling study).
+//! finest resolutions of a scaling study); `--amg-reuse N` sets `Parameters::ppe_amg_reuse`;
+//! `--from FILE` starts from a checkpoint of the shipped case file instead of rest (the
+//! checkpoint's parameters, with `--precond` and `--amg-reuse` applied; `--t-end` is the end of
+//! the window, `--dx` is ignored).
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::params::PpePreconditioner;
@@ -46,17 +49,40 @@ fn main() {
     let ppe_amg_reuse: usize = arg(&args, "--amg-reuse")
         .and_then(|s| s.parse().ok())
         .unwrap_or(Parameters::default().ppe_amg_reuse);
-    let params = Parameters {
-        dx,
-        ppe_preconditioner,
-        ppe_amg_reuse,
-        ..Parameters::default()
+    // `--from FILE`: the state of a checkpoint of the shipped case (`mdbc-isph run
+    // cases/dambreak_lobovsky.toml --checkpoint-every ...`), its parameters with the
+    // preconditioner and reuse chosen here; `--t-end` is then the end time of the window.
+    let from = arg(&args, "--from").map(|f| {
+        mdbc_isph::checkpoint::read(std::path::Path::new(&f))
+            .unwrap_or_else(|e| panic!("--from {f}: {e}"))
+            .state
+    });
+    let params = match &from {
+        Some(state) => Parameters {
+            ppe_preconditioner,
+            ppe_amg_reuse,
+            ..state.parameters.clone()
+        },
+        None => Parameters {
+            dx,
+            ppe_preconditioner,
+            ppe_amg_reuse,
+            ..Parameters::default()
+        },
     };
+    let dx = params.dx;
     let precond_name = match ppe_preconditioner {
         PpePreconditioner::Amg if ppe_amg_reuse > 1 => format!("amg (reuse {ppe_amg_reuse})"),
         p => format!("{p:?}").to_lowercase(),
     };
-    let mut solver = Solver::new(params, &presets::lobovsky_tank()).expect("valid case");
+    let mut solver = Solver::new(params.clone(), &presets::lobovsky_tank()).expect("valid case");
+    if let Some(mut state) = from {
+        state.parameters = params;
+        solver
+            .restore_state(state)
+            .unwrap_or_else(|e| panic!("--from: {e}"));
+    }
+    let t_start = solver.time();
     let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
     let mut times = Vec::new();
     let mut iterations = Vec::new();
@@ -82,7 +108,7 @@ fn main() {
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     let it_mean = iterations.iter().sum::<f64>() / iterations.len().max(1) as f64;
     let it_max = iterations.iter().copied().fold(0.0, f64::max);
-    let per_sim_second = wall / solver.time().max(1e-12);
+    let per_sim_second = wall / (solver.time() - t_start).max(1e-12);
     println!("PPE: BiCGStab + {precond_name}");
     println!();
     println!("| dx (m) | fluid | dummies | threads | simulated (s) | steps | median ms/step | mean ms/step | PPE it. mean | PPE it. max | wall s per simulated s | paper s per simulated s |");
@@ -90,7 +116,7 @@ fn main() {
     println!(
         "| {dx} | {nf} | {nd} | {} | {:.3} | {} | {:.2} | {:.2} | {:.1} | {} | {:.1} | 7200 (8 cores) |",
         rayon::current_num_threads(),
-        solver.time(),
+        solver.time() - t_start,
         times.len(),
         1e3 * median,
         1e3 * mean,

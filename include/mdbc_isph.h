@@ -461,7 +461,7 @@ typedef struct MdbcParams {
   double turbulence_eps0;
   /**
    * With the AMG preconditioner, the most PPE solves one AMG hierarchy serves before it is
-   * built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 1.
+   * built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 16.
    */
   int32_t ppe_amg_reuse;
 } MdbcParams;

@@ -125,11 +125,13 @@ pub struct Parameters {
     /// built anew (the solve it was built for included; the cavitation passes of a step count as
     /// solves). A kept hierarchy keeps its coarse levels and its prolongator, matched to the new
     /// system's unknowns by particle id, and smooths with the new matrix; it is built anew sooner
-    /// when a solve with it takes more than one and a half times the iterations of its first plus
-    /// two, or when a tenth of the unknowns are new to it. Default 1: every solve builds its own.
-    /// Results then agree with those of 1 to the solver tolerance, not bit for bit; a restart from
-    /// a checkpoint still continues bit for bit (the hierarchy is built anew after every
-    /// checkpoint).
+    /// once its solves have taken 4 iterations more than its first, summed (about what a build
+    /// costs), or when a tenth of the unknowns are new to it. Default 16; 1 builds a hierarchy
+    /// for every solve. Results with and without reuse agree to the solver tolerance, not bit for
+    /// bit; a restart from a checkpoint continues bit for bit either way (the hierarchy is built
+    /// anew after every checkpoint). On the dam break at dx = 5 mm, 2 threads, 16 against 1: the
+    /// step 36 % cheaper over the first 0.05 s, 8 % over 0.01 s from t = 1.0 s, the same from
+    /// t = 1.5 s (docs/PERFORMANCE.md).
     #[serde(default = "default_ppe_amg_reuse")]
     pub ppe_amg_reuse: usize,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
@@ -205,7 +207,7 @@ pub struct Parameters {
 }
 
 fn default_ppe_amg_reuse() -> usize {
-    1
+    16
 }
 
 fn default_turbulence_k0() -> Real {

@@ -460,9 +460,10 @@ fn moving_systems() -> Vec<(CsrMatrix, Vec<u32>)> {
 fn a_kept_hierarchy_serves_moving_systems_in_about_the_same_iterations() {
     // Every solve meets the tolerance on its own system (checked in keyed_solve), whether its
     // hierarchy was built for it or kept from an earlier system with other weights, fewer
-    // unknowns and another row order; the kept hierarchy costs at most one and a half times the
-    // iterations of building every time, plus two per solve (the rule that rebuilds it bounds
-    // it at that).
+    // unknowns and another row order; a kept hierarchy costs at most AMG_REUSE_EXTRA_ITERATIONS
+    // iterations beyond its first solve's before the solve that exceeds them (the rule that
+    // rebuilds it), so the kept run's iterations exceed the built run's by at most that plus
+    // one solve's per hierarchy.
     let systems = moving_systems();
     //
     // What a kept hierarchy serves worst are unknowns eliminated inside the domain (nodes that
@@ -490,9 +491,16 @@ fn a_kept_hierarchy_serves_moving_systems_in_about_the_same_iterations() {
         "{}",
         kept.amg_builds()
     );
-    for (f, k) in it_fresh.iter().zip(&it_kept) {
-        assert!(2 * k <= 3 * f + 4, "{k} kept against {f} built");
-    }
+    let budget = mdbc_isph::linsolve::AMG_REUSE_EXTRA_ITERATIONS;
+    let worst = *it_kept.iter().max().unwrap();
+    let (sum_fresh, sum_kept) = (
+        it_fresh.iter().sum::<usize>(),
+        it_kept.iter().sum::<usize>(),
+    );
+    assert!(
+        sum_kept <= sum_fresh + kept.amg_builds() as usize * (budget + worst),
+        "{sum_kept} kept against {sum_fresh} built"
+    );
     assert_eq!(kept.amg_fallbacks(), 0);
 }
 
@@ -643,8 +651,8 @@ fn anisotropic_poisson(m: usize, eps: f64) -> CsrMatrix {
 #[test]
 fn a_kept_hierarchy_that_slows_down_is_built_anew() {
     // A hierarchy built for the isotropic Laplacian serves the same unknowns' strongly
-    // anisotropic operator: that solve takes more than one and a half times the first's
-    // iterations plus two, so the next system gets a hierarchy of its own, and with it exactly
+    // anisotropic operator: that solve takes more than AMG_REUSE_EXTRA_ITERATIONS iterations
+    // beyond the first's, so the next system gets a hierarchy of its own, and with it exactly
     // the solve of a new solver.
     let m = 40;
     let keys: Vec<u32> = (0..(m * m) as u32).collect();
@@ -662,7 +670,10 @@ fn a_kept_hierarchy_that_slows_down_is_built_anew() {
     eprintln!(
         "isotropic {first}, anisotropic with its hierarchy {slow}, rebuilt {rebuilt}, own {own}"
     );
-    assert!(2 * slow > 3 * first + 4, "{slow} against {first}");
+    assert!(
+        slow > first + mdbc_isph::linsolve::AMG_REUSE_EXTRA_ITERATIONS,
+        "{slow} against {first}"
+    );
     assert_eq!(rebuilt, own);
     assert!(x
         .iter()

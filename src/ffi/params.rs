@@ -141,7 +141,7 @@ pub struct MdbcParams {
     /// Initial dissipation rate epsilon of the fluid, m^2/s^3 (> 0). Default 1e-6.
     pub turbulence_eps0: f64,
     /// With the AMG preconditioner, the most PPE solves one AMG hierarchy serves before it is
-    /// built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 1.
+    /// built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 16.
     pub ppe_amg_reuse: i32,
 }
 

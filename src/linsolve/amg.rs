@@ -43,10 +43,12 @@
 //! for the damping), the prolongator to the next level is the built one with its rows taken by
 //! key (rows of new keys get none: the smoother alone treats them), and the coarser levels,
 //! which make up most of the set-up's cost (the Galerkin products), are kept. It is built anew
-//! after [`Amg::reuse_limit`] systems, after a solve that took more than one and a half times the
-//! iterations of the first plus two, or when fewer than [`REUSE_MIN_KNOWN`] of the keys are
-//! known. What a kept hierarchy serves worst is unknowns eliminated inside the domain (Dirichlet
-//! points its coarse levels do not know).
+//! after [`Amg::reuse_limit`] systems, once the solves after the first have taken
+//! [`REUSE_EXTRA_ITERATIONS`] more iterations than the first (summed; about the cost of a build),
+//! or when fewer than [`REUSE_MIN_KNOWN`] of the keys are known. What a kept hierarchy serves
+//! worst is unknowns eliminated inside the domain (Dirichlet points its coarse levels do not
+//! know: on the dam break after the impact, the particles the cavitation passes pin to p = 0,
+//! about 130 of 7,500 per step; its solves then take 8-9 iterations instead of 5-6).
 //!
 //! Unlike ILU(0), whose iterations grow with the number of unknowns (like `1/dx` for a
 //! Laplacian), the number of Krylov iterations with this preconditioner stays nearly constant as
@@ -320,19 +322,17 @@ struct Frozen {
     served: usize,
     /// Krylov iterations of the solve with the built-for system.
     first_iterations: Option<usize>,
-    /// Krylov iterations of the latest solve.
-    last_iterations: usize,
+    /// Iterations the later solves took beyond `first_iterations`, summed.
+    extra_iterations: usize,
 }
 
 /// Fewest rows of a system, as a fraction, whose keys a kept hierarchy must know to serve it.
 pub const REUSE_MIN_KNOWN: f64 = 0.9;
 
-/// Whether a hierarchy whose first solve took `first` iterations has slowed down too much to
-/// serve again after a solve of `last` iterations: more than one and a half times `first`, plus
-/// two (so that a hierarchy whose first solve took 4 iterations is rebuilt after one of 9).
-fn slowed_down(first: usize, last: usize) -> bool {
-    2 * last > 3 * first + 4
-}
+/// Krylov iterations a kept hierarchy may cost beyond those of its first solve, summed over the
+/// solves it serves, before it is built anew: about what a build costs. On the dam break at
+/// dx = 5 mm (7,500 unknowns, 1 thread) a build takes 17 ms and an iteration 4.2 ms.
+pub const REUSE_EXTRA_ITERATIONS: usize = 4;
 
 impl Default for Amg {
     fn default() -> Self {
@@ -406,8 +406,8 @@ impl Amg {
     /// smoother, rebuilt), the prolongator to the next level is the kept one with its rows
     /// re-indexed by key (rows of keys it did not have are left out of the coarse correction),
     /// and the coarser levels are the kept ones. The hierarchy is built anew when there is none,
-    /// when it has served [`Amg::reuse_limit`] systems, when the latest solve with it took more
-    /// than one and a half times the iterations of its first plus two
+    /// when it has served [`Amg::reuse_limit`] systems, when the solves after its first have
+    /// taken more than [`REUSE_EXTRA_ITERATIONS`] iterations beyond the first's, summed
     /// ([`Amg::record_iterations`]), or when fewer than [`REUSE_MIN_KNOWN`] of `a`'s keys are
     /// known to it. Which of the two happens depends on the systems and iterations since the
     /// last build alone; [`Amg::forget`] starts afresh. Returns whether it built.
@@ -425,9 +425,7 @@ impl Amg {
         }
         let reuse = self.reuse_limit > 1
             && self.frozen.as_ref().is_some_and(|f| {
-                f.served < self.reuse_limit
-                    && f.first_iterations
-                        .map_or(true, |first| !slowed_down(first, f.last_iterations))
+                f.served < self.reuse_limit && f.extra_iterations <= REUSE_EXTRA_ITERATIONS
             });
         if reuse {
             match self.refresh_finest(a, keys) {
@@ -495,8 +493,10 @@ impl Amg {
     /// of [`Amg::setup_keyed`].
     pub(crate) fn record_iterations(&mut self, iterations: usize) {
         if let Some(f) = self.frozen.as_mut() {
-            f.first_iterations.get_or_insert(iterations);
-            f.last_iterations = iterations;
+            match f.first_iterations {
+                None => f.first_iterations = Some(iterations),
+                Some(first) => f.extra_iterations += iterations.saturating_sub(first),
+            }
         }
     }
 
@@ -948,6 +948,6 @@ fn freeze(keys: &[u32], fine: &Level) -> Option<Frozen> {
         rho: fine.rho,
         served: 1,
         first_iterations: None,
-        last_iterations: 0,
+        extra_iterations: 0,
     })
 }

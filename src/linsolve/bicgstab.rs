@@ -54,7 +54,8 @@ pub struct BiCgStab {
     /// system's rows by key and smooths with the new matrix (see `Amg::setup_keyed` in
     /// `src/linsolve/amg.rs` for when it is built anew sooner). A kept hierarchy that does not
     /// converge within [`AMG_FALLBACK_ITERATIONS`] is built anew for the system before ILU(0)
-    /// is tried. Default 1: every solve builds its own hierarchy.
+    /// is tried. Default 1: every solve builds its own hierarchy (the solver of
+    /// [`Solver`](crate::Solver) takes `Parameters::ppe_amg_reuse`, 16 by default).
     pub amg_reuse: usize,
     fallbacks: u64,
     amg_builds: u64,

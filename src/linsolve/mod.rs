@@ -15,7 +15,10 @@ pub mod vecops;
 #[cfg(feature = "petsc")]
 pub mod petsc;
 
-pub use amg::{Amg, MAX_LEVELS as AMG_MAX_LEVELS, REUSE_MIN_KNOWN as AMG_REUSE_MIN_KNOWN};
+pub use amg::{
+    Amg, MAX_LEVELS as AMG_MAX_LEVELS, REUSE_EXTRA_ITERATIONS as AMG_REUSE_EXTRA_ITERATIONS,
+    REUSE_MIN_KNOWN as AMG_REUSE_MIN_KNOWN,
+};
 pub use bicgstab::{BiCgStab, AMG_FALLBACK_ITERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{Ilu0, Jacobi, Preconditioner};
