@@ -680,3 +680,29 @@ fn a_kept_hierarchy_that_slows_down_is_built_anew() {
         .zip(&x_new)
         .all(|(u, v)| u.to_bits() == v.to_bits()));
 }
+
+#[test]
+fn a_kept_hierarchy_that_does_not_converge_is_built_anew_before_ilu0_is_tried() {
+    // A hierarchy kept from the Poisson matrix meets the indefinite shifted one (same keys):
+    // it does not converge within AMG_FALLBACK_ITERATIONS, so one is built for the system
+    // itself, which does not converge either (see amg_falls_back_to_ilu0_...), and ILU(0) then
+    // solves it; the iterations of all three attempts are counted.
+    let m = 100;
+    let keys: Vec<u32> = (0..(m * m) as u32).collect();
+    let mut s = BiCgStab::new(Preconditioner::Amg).with_max_iterations(2000);
+    s.amg_reuse = 8;
+    keyed_solve(&mut s, &poisson(m), &keys);
+    assert_eq!(s.amg_builds(), 1);
+    let a = shifted_poisson(m, 0.03);
+    let b = rhs(a.rows());
+    let mut x = vec![0.0; a.rows()];
+    let info = s.solve_keyed(&a, &b, &mut x, &keys).unwrap();
+    assert_eq!(s.amg_builds(), 2);
+    assert_eq!(s.amg_fallbacks(), 1);
+    assert!(
+        info.iterations > 2 * mdbc_isph::linsolve::AMG_FALLBACK_ITERATIONS,
+        "{info:?}"
+    );
+    let r: Vec<f64> = mul(&a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
+    assert!(norm(&r) <= 1.01 * s.tolerance * norm(&b));
+}

@@ -409,7 +409,7 @@ impl Amg {
     /// when it has served [`Amg::reuse_limit`] systems, when the solves after its first have
     /// taken more than [`REUSE_EXTRA_ITERATIONS`] iterations beyond the first's, summed
     /// ([`Amg::record_iterations`]), or when fewer than [`REUSE_MIN_KNOWN`] of `a`'s keys are
-    /// known to it. Which of the two happens depends on the systems and iterations since the
+    /// known to it. Whether it builds or serves depends on the systems and iterations since the
     /// last build alone; [`Amg::forget`] starts afresh. Returns whether it built.
     ///
     /// # Errors
