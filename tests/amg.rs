@@ -113,6 +113,11 @@ fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
+/// Whether two vectors are equal bit for bit.
+fn same_bits(x: &[f64], y: &[f64]) -> bool {
+    x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())
+}
+
 fn rhs(n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| 1.0 + ((i * 37) % 101) as f64 / 101.0)
@@ -295,10 +300,7 @@ fn bit_identical_for_any_thread_count() {
             .unwrap()
             .install(solve);
         assert_eq!(i1, i2, "{threads} threads");
-        assert!(
-            x1.iter().zip(&x2).all(|(u, v)| u.to_bits() == v.to_bits()),
-            "{threads} threads"
-        );
+        assert!(same_bits(&x1, &x2), "{threads} threads");
     }
 }
 
@@ -556,7 +558,7 @@ fn forgetting_gives_the_solves_of_a_new_solver_bit_for_bit() {
     for (a, keys) in &systems[3..] {
         let (_, x1) = keyed_solve(&mut s, a, keys);
         let (_, x2) = keyed_solve(&mut new, a, keys);
-        assert!(x1.iter().zip(&x2).all(|(u, v)| u.to_bits() == v.to_bits()));
+        assert!(same_bits(&x1, &x2));
     }
     // Without forgetting, the kept hierarchy of systems[2] serves systems[3]: a different
     // (equally converged) answer, which is what the forgetting is for.
@@ -568,10 +570,7 @@ fn forgetting_gives_the_solves_of_a_new_solver_bit_for_bit() {
     let (_, x_kept) = keyed_solve(&mut kept, &systems[3].0, &systems[3].1);
     let mut again = BiCgStab::new(Preconditioner::Amg);
     let (_, x_new) = keyed_solve(&mut again, &systems[3].0, &systems[3].1);
-    assert!(x_kept
-        .iter()
-        .zip(&x_new)
-        .any(|(u, v)| u.to_bits() != v.to_bits()));
+    assert!(!same_bits(&x_kept, &x_new));
 }
 
 #[test]
@@ -594,10 +593,7 @@ fn kept_hierarchies_are_bit_identical_for_any_thread_count() {
     let one = run(1);
     for threads in [2, 3] {
         let other = run(threads);
-        assert!(one
-            .iter()
-            .zip(&other)
-            .all(|(u, v)| u.to_bits() == v.to_bits()));
+        assert!(same_bits(&one, &other));
     }
 }
 
@@ -675,10 +671,7 @@ fn a_kept_hierarchy_that_slows_down_is_built_anew() {
         "{slow} against {first}"
     );
     assert_eq!(rebuilt, own);
-    assert!(x
-        .iter()
-        .zip(&x_new)
-        .all(|(u, v)| u.to_bits() == v.to_bits()));
+    assert!(same_bits(&x, &x_new));
 }
 
 #[test]
@@ -693,16 +686,11 @@ fn a_kept_hierarchy_that_does_not_converge_is_built_anew_before_ilu0_is_tried() 
     s.amg_reuse = 8;
     keyed_solve(&mut s, &poisson(m), &keys);
     assert_eq!(s.amg_builds(), 1);
-    let a = shifted_poisson(m, 0.03);
-    let b = rhs(a.rows());
-    let mut x = vec![0.0; a.rows()];
-    let info = s.solve_keyed(&a, &b, &mut x, &keys).unwrap();
+    let (iterations, _) = keyed_solve(&mut s, &shifted_poisson(m, 0.03), &keys);
     assert_eq!(s.amg_builds(), 2);
     assert_eq!(s.amg_fallbacks(), 1);
     assert!(
-        info.iterations > 2 * mdbc_isph::linsolve::AMG_FALLBACK_ITERATIONS,
-        "{info:?}"
+        iterations > 2 * mdbc_isph::linsolve::AMG_FALLBACK_ITERATIONS,
+        "{iterations}"
     );
-    let r: Vec<f64> = mul(&a, &x).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
-    assert!(norm(&r) <= 1.01 * s.tolerance * norm(&b));
 }

@@ -298,8 +298,9 @@ pub struct Amg {
     /// Jacobi sweeps after the coarse-grid correction. Default 2.
     pub post_sweeps: usize,
     /// Most systems one hierarchy serves through [`Amg::setup_keyed`] before it is built anew
-    /// (the one it was built for included). Default 1: every set-up builds.
-    pub reuse_limit: usize,
+    /// (the one it was built for included); `BiCgStab` sets it from its `amg_reuse`. Default 1:
+    /// every set-up builds.
+    pub(crate) reuse_limit: usize,
     levels: Vec<Level>,
     coarse: Option<CoarseLu>,
     /// `1 / a_ii` of the matrix given to [`Amg::setup`]: the hierarchy is built for `D^-1 A`.
@@ -500,17 +501,13 @@ impl Amg {
         }
     }
 
-    /// Drops the hierarchy (and what [`Amg::setup_keyed`] kept): the next set-up builds.
+    /// Drops the hierarchy (and what a keyed set-up kept for later systems): the next set-up
+    /// builds.
     pub fn forget(&mut self) {
         self.levels.clear();
         self.coarse = None;
         self.row_scale.clear();
         self.frozen = None;
-    }
-
-    /// Whether [`Amg::setup_keyed`] keeps a hierarchy to serve the next keyed system with.
-    pub fn is_kept(&self) -> bool {
-        self.frozen.is_some()
     }
 
     fn build(&mut self, mut a: Csr) -> Result<(), SolveError> {
