@@ -464,6 +464,12 @@ typedef struct MdbcParams {
    * built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 16.
    */
   int32_t ppe_amg_reuse;
+  /**
+   * Share of the velocity divergence carried over from the last step that one step's pressure
+   * removes, in (0, 1] (see the Rust `Parameters::divergence_relaxation`; 1 is the paper's
+   * projection). Default 1.
+   */
+  double divergence_relaxation;
 } MdbcParams;
 
 /**

@@ -102,6 +102,18 @@ pub struct Parameters {
     /// Wall guard: a fluid particle closer than `0.4 dx` to a wall that still moves into it loses
     /// that normal velocity after the corrector (counted in the step report). Default true.
     pub wall_guard: bool,
+    /// Share `alpha` of the velocity divergence carried over from the last step that this step's
+    /// pressure removes, in (0, 1]. The PPE source is the divergence of the predicted velocity,
+    /// `div v* = div v^n + dt div(a)`; its first part is not the flow's but what the last
+    /// projection left (its Laplacian is not the divergence of its gradient) and what the
+    /// particles' motion since did to the discrete operator. Removing all of it in one step (1,
+    /// the paper's projection) turns each step's fresh error into a pressure of size `1 / dt`:
+    /// white noise that grows as the step shrinks. A share below 1 removes it over `1 / alpha`
+    /// steps instead, so the pressure averages that error out; the wall rows, the free surface,
+    /// the body force and the volume-error source act in full. Default 1 (measured effect of
+    /// 0.5 in docs/VALIDATION.md: a third of the pressure noise under early waves, none later).
+    #[serde(default = "default_divergence_relaxation")]
+    pub divergence_relaxation: Real,
     /// Relaxation coefficient `gamma` of the volume-error source `gamma rho (1 - C/C_ref) / dt^2`
     /// in the PPE. Default 0.05; 0 gives the paper's pure divergence source.
     pub volume_relaxation: Real,
@@ -206,6 +218,10 @@ pub struct Parameters {
     pub turbulence_eps0: Real,
 }
 
+fn default_divergence_relaxation() -> Real {
+    1.0
+}
+
 fn default_ppe_amg_reuse() -> usize {
     16
 }
@@ -259,6 +275,7 @@ impl Default for Parameters {
             wall_guard: true,
             clamp_negative_pressure: true,
             particle_collisions: true,
+            divergence_relaxation: default_divergence_relaxation(),
             volume_relaxation: 0.05,
             volume_error_limit: 0.002,
             ppe_tolerance: 1e-8,
@@ -378,6 +395,16 @@ impl Parameters {
         )?;
         nonneg("shift_max_fraction", self.shift_max_fraction)?;
         pos("c_cut_beta", self.c_cut_beta)?;
+        if !(self.divergence_relaxation.is_finite()
+            && self.divergence_relaxation > 0.0
+            && self.divergence_relaxation <= 1.0)
+        {
+            return Err(bad(
+                "divergence_relaxation",
+                self.divergence_relaxation,
+                "must lie in (0, 1]",
+            ));
+        }
         if !(self.volume_relaxation.is_finite() && (0.0..=1.0).contains(&self.volume_relaxation)) {
             return Err(bad(
                 "volume_relaxation",

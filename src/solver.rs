@@ -873,10 +873,30 @@ impl Solver {
         v_star.extend(v_dummy.iter());
         let v_star_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &v_star);
         v_star[nf..].copy_from_slice(&v_star_mirror);
+        //
+        // With `divergence_relaxation` alpha < 1 the source keeps only alpha of the divergence
+        // v^n carries (measured with the same operator, its dummies extended from their mirror
+        // points likewise): `div v* - (1 - alpha) div v^n`.
+        let carried = 1.0 - prm.divergence_relaxation;
+        let v_old = if carried > 0.0 {
+            let mut v_old = particles.velocity.clone();
+            let v_old_mirror = boundary.mirror_velocities(&mirror_pairs, nf, &v_old);
+            v_old[nf..].copy_from_slice(&v_old_mirror);
+            Some(v_old)
+        } else {
+            None
+        };
         let div_v: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {
-                operators::divergence(pairs, i, &Matrix::identity(), volume, &v_star, &v_star[i])
+                let identity = Matrix::identity();
+                let d = operators::divergence(pairs, i, &identity, volume, &v_star, &v_star[i]);
+                match &v_old {
+                    Some(v) => {
+                        d - carried * operators::divergence(pairs, i, &identity, volume, v, &v[i])
+                    }
+                    None => d,
+                }
             })
             .collect();
         times.predictor += lap.split();

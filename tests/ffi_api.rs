@@ -257,6 +257,21 @@ fn params_defaults_and_validation() {
             "ppe_amg_reuse",
         ),
         (
+            Box::new(|p| p.divergence_relaxation = 0.0),
+            MdbcStatus::InvalidParameter,
+            "divergence_relaxation",
+        ),
+        (
+            Box::new(|p| p.divergence_relaxation = 1.5),
+            MdbcStatus::InvalidParameter,
+            "divergence_relaxation",
+        ),
+        (
+            Box::new(|p| p.divergence_relaxation = f64::NAN),
+            MdbcStatus::InvalidParameter,
+            "divergence_relaxation",
+        ),
+        (
             Box::new(|p| p.time_stepping = 2),
             MdbcStatus::InvalidArgument,
             "time_stepping",

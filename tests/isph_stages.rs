@@ -262,3 +262,67 @@ fn parameters_are_validated() {
     }
     assert!(Parameters::default().validate().is_ok());
 }
+
+/// `divergence_relaxation` scales only the divergence the velocity carries in: a compactly
+/// supported divergent velocity added to a still tank changes the next pressure by exactly
+/// `alpha` times the change it makes with the full projection (`alpha = 1`), since the PPE is
+/// linear in its source and the perturbation reaches neither the walls' edge velocities nor the
+/// free surface.
+#[test]
+fn divergence_relaxation_scales_the_carried_divergence() {
+    // One step from the same state: undisturbed, and with the bump, for alpha 1 and 0.5.
+    let pressure_change = |alpha: f64| -> (Vec<f64>, f64) {
+        let run = |bump: bool| -> Vec<f64> {
+            let params = Parameters {
+                dx: DX,
+                divergence_relaxation: alpha,
+                ..Parameters::default()
+            };
+            let mut solver =
+                Solver::new(params, &presets::still_tank(0.5, 0.25, 0.4)).expect("valid");
+            let mut state = solver.checkpoint_state();
+            if bump {
+                let p = &mut state.particles;
+                for i in 0..p.n_fluid {
+                    // A radial source of 2 mm/s peak, 6 dx across, centred 12 dx from every
+                    // wall and the surface: div v = 2 eps s'(r) / r + eps s''(r) ..., nonzero
+                    // only inside it.
+                    let d = p.position[i] - Vector::new(0.25, 0.12);
+                    let r = d.norm() / (6.0 * DX);
+                    if r < 1.0 {
+                        let s = (1.0 - r * r).powi(2);
+                        p.velocity[i] += d * (2e-3 / (6.0 * DX)) * s;
+                    }
+                }
+            }
+            solver.restore_state(state).expect("same tank");
+            solver.step_with(2e-4).expect("step");
+            let p = solver.particles();
+            p.pressure[..p.n_fluid].to_vec()
+        };
+        let (still, bumped) = (run(false), run(true));
+        let change: Vec<f64> = bumped.iter().zip(&still).map(|(b, s)| b - s).collect();
+        let size = change.iter().map(|c| c * c).sum::<f64>().sqrt();
+        (change, size)
+    };
+    let (full, full_size) = pressure_change(1.0);
+    let (half, half_size) = pressure_change(0.5);
+    println!("pressure change: {full_size:.3} Pa (alpha 1), {half_size:.3} Pa (alpha 0.5)");
+    // The bump's pressure is rho div v / dt over its area, some hundred pascals; far above the
+    // solver's tolerance (1e-8 of the right-hand side).
+    assert!(
+        full_size > 100.0,
+        "the bump moved the pressure by {full_size} Pa"
+    );
+    // Linear in the source: the same field at half the size. What else the bump touches (its
+    // viscous term, nu dt / dx^2 = 2e-6 of it, and the 1e-8 solves) is far below 1e-4.
+    let worst = full
+        .iter()
+        .zip(&half)
+        .map(|(f, h)| (h - 0.5 * f).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-4 * full_size,
+        "alpha 0.5 changed the pressure by up to {worst} Pa more than half of alpha 1's"
+    );
+}

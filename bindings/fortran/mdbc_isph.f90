@@ -98,6 +98,7 @@ module mdbc_isph
     real(c_double) :: turbulence_k0
     real(c_double) :: turbulence_eps0
     integer(c_int32_t) :: ppe_amg_reuse
+    real(c_double) :: divergence_relaxation
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

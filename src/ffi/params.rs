@@ -143,6 +143,10 @@ pub struct MdbcParams {
     /// With the AMG preconditioner, the most PPE solves one AMG hierarchy serves before it is
     /// built anew (>= 1; see the Rust `Parameters::ppe_amg_reuse`). Default 16.
     pub ppe_amg_reuse: i32,
+    /// Share of the velocity divergence carried over from the last step that one step's pressure
+    /// removes, in (0, 1] (see the Rust `Parameters::divergence_relaxation`; 1 is the paper's
+    /// projection). Default 1.
+    pub divergence_relaxation: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -217,6 +221,7 @@ impl From<&Parameters> for MdbcParams {
             turbulence_k0: p.turbulence_k0,
             turbulence_eps0: p.turbulence_eps0,
             ppe_amg_reuse: c_count(p.ppe_amg_reuse),
+            divergence_relaxation: p.divergence_relaxation,
         }
     }
 }
@@ -309,6 +314,7 @@ impl MdbcParams {
             turbulence_k0: self.turbulence_k0,
             turbulence_eps0: self.turbulence_eps0,
             ppe_amg_reuse: count(self.ppe_amg_reuse, "ppe_amg_reuse")?,
+            divergence_relaxation: self.divergence_relaxation,
             ..Parameters::default()
         };
         p.validate()
