@@ -470,6 +470,12 @@ typedef struct MdbcParams {
    * projection). Default 1.
    */
   double divergence_relaxation;
+  /**
+   * Above this smallest eigenvalue of its moment matrix a particle is interior without the
+   * free-surface scan, in [0, 1) (see the Rust `Parameters::free_surface_interior_eigenvalue`;
+   * Marrone et al. 2010: 0.75); 0 disables it. Default 0.
+   */
+  double free_surface_interior_eigenvalue;
 } MdbcParams;
 
 /**

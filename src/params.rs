@@ -64,6 +64,14 @@ pub struct Parameters {
     /// Free-surface threshold on the divergence of position (2 inside a full 2D support).
     /// Default 1.5.
     pub free_surface_threshold: Real,
+    /// Above this smallest eigenvalue of its moment matrix (the matrix Eq. 3 inverts) a particle
+    /// is interior without the free-surface scan (Marrone et al. 2010: 0.75); 0 disables the
+    /// gate. The scan flags particles of a disordered bulk that have a gap of about `h` on one
+    /// side, often in the bottom layer, whose dummies keep them from the `div r` test; their
+    /// `p = 0` is a hole in the pressure field. Default 0 (measured effect of 0.75 in
+    /// docs/VALIDATION.md: the pressure noise under waves at 5-6 s a third of that without it).
+    #[serde(default)]
+    pub free_surface_interior_eigenvalue: Real,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
     /// shifting diffusivity. Default 0. The constant form shifts water at rest too: still water
     /// at dx = 0.01 m drifts into an instability within 2 s at 0.1 and within 5 s at 0.02.
@@ -264,6 +272,7 @@ impl Default for Parameters {
                 dt_max: None,
             },
             free_surface_threshold: 1.5,
+            free_surface_interior_eigenvalue: 0.0,
             shift_coefficient: 0.0,
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
@@ -395,6 +404,15 @@ impl Parameters {
         )?;
         nonneg("shift_max_fraction", self.shift_max_fraction)?;
         pos("c_cut_beta", self.c_cut_beta)?;
+        if !(self.free_surface_interior_eigenvalue.is_finite()
+            && (0.0..1.0).contains(&self.free_surface_interior_eigenvalue))
+        {
+            return Err(bad(
+                "free_surface_interior_eigenvalue",
+                self.free_surface_interior_eigenvalue,
+                "must lie in [0, 1)",
+            ));
+        }
         if !(self.divergence_relaxation.is_finite()
             && self.divergence_relaxation > 0.0
             && self.divergence_relaxation <= 1.0)

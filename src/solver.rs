@@ -697,8 +697,10 @@ impl Solver {
             &pairs,
             &div_r,
             self.params.free_surface_threshold,
+            self.params.free_surface_interior_eigenvalue,
             self.kernel.h(),
             nf,
+            volume,
         );
         let surface_distance: Vec<Real> = (0..nf)
             .into_par_iter()

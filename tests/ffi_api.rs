@@ -257,6 +257,16 @@ fn params_defaults_and_validation() {
             "ppe_amg_reuse",
         ),
         (
+            Box::new(|p| p.free_surface_interior_eigenvalue = 1.0),
+            MdbcStatus::InvalidParameter,
+            "free_surface_interior_eigenvalue",
+        ),
+        (
+            Box::new(|p| p.free_surface_interior_eigenvalue = -0.1),
+            MdbcStatus::InvalidParameter,
+            "free_surface_interior_eigenvalue",
+        ),
+        (
             Box::new(|p| p.divergence_relaxation = 0.0),
             MdbcStatus::InvalidParameter,
             "divergence_relaxation",

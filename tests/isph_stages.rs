@@ -326,3 +326,78 @@ fn divergence_relaxation_scales_the_carried_divergence() {
         "alpha 0.5 changed the pressure by up to {worst} Pa more than half of alpha 1's"
     );
 }
+
+/// Marrone's interior gate of the free-surface detection. The smallest eigenvalue of the moment
+/// matrix is about 1 in a full support (0.974 on this lattice) and about 1/2 in the top row, whose support is empty above. The gate (0.75) sits
+/// between: the still tank's flags are the top row with or without it, and a particle under a
+/// gap of four particles in the bottom layer (smallest eigenvalue about 0.68: its support is cut
+/// that much) is left to the scan. The gate only ever unflags: with it, no particle is flagged
+/// that the scan alone does not flag.
+#[test]
+fn interior_gate_sits_between_the_bulk_and_the_surface() {
+    use mdbc_isph::free_surface;
+    let g = generate(
+        &presets::still_tank(0.3, 0.2, 0.3),
+        DX,
+        &GeometryOptions::default(),
+    )
+    .expect("valid");
+    let near =
+        |r: &Vector, x: f64, y: f64| (r.x - x).abs() < 0.25 * DX && (r.y - y).abs() < 0.25 * DX;
+    let (x0, y0) = (0.155, 0.5 * DX);
+    let flags = |gap: &[(f64, f64)]| {
+        let fluid: Vec<Vector> = g
+            .fluid
+            .iter()
+            .copied()
+            .filter(|r| !gap.iter().any(|(a, b)| near(r, x0 + a * DX, y0 + b * DX)))
+            .collect();
+        assert_eq!(fluid.len(), g.fluid.len() - gap.len());
+        let nf = fluid.len();
+        let mut pos = fluid;
+        pos.extend(g.dummies.iter().map(|d| d.position));
+        let k = WendlandC2::new(1.3 * DX);
+        let grid = CellGrid::build(&pos, k.support());
+        let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
+        let v = DX * DX;
+        let div_r = operators::position_divergence(&pairs, v);
+        let lambda: Vec<f64> = (0..nf)
+            .map(|i| free_surface::smallest_moment_eigenvalue(&pairs, i, v))
+            .collect();
+        let scan = free_surface::detect(&pairs, &div_r, 1.5, 0.0, k.h(), nf, v);
+        let gated = free_surface::detect(&pairs, &div_r, 1.5, 0.75, k.h(), nf, v);
+        (pos, nf, lambda, scan, gated)
+    };
+
+    let (pos, nf, lambda, scan, gated) = flags(&[]);
+    let mut interior: f64 = 0.0;
+    let mut top: (f64, f64) = (1.0, 0.0);
+    for i in 0..nf {
+        let (x, y) = (pos[i].x, pos[i].y);
+        if x > 0.05 && x < 0.25 && y > 0.05 && y < 0.15 {
+            interior = interior.max((lambda[i] - 1.0).abs());
+        }
+        if x > 0.05 && x < 0.25 && y > 0.2 - DX {
+            top = (top.0.min(lambda[i]), top.1.max(lambda[i]));
+        }
+        assert_eq!(scan[i], gated[i], "still tank, particle at {:?}", pos[i]);
+    }
+    println!("smallest eigenvalue: interior within {interior:.2e} of 1, top row {top:.3?}");
+    // On a lattice the moment matrix is the identity up to the quadrature error of the
+    // kernel's first moment at h = 1.3 dx (2.6 % here), far above the gate; the top row's half
+    // support gives about 1/2, far below it.
+    assert!(interior < 0.05, "interior {interior}");
+    assert!(top.0 > 0.4 && top.1 < 0.6, "top row {top:?}");
+
+    let gap = [(0.0, 1.0), (0.0, 2.0), (-1.0, 2.0), (1.0, 2.0)];
+    let (pos, nf, lambda, scan, gated) = flags(&gap);
+    let target = (0..nf)
+        .find(|&i| near(&pos[i], x0, y0))
+        .expect("the bottom particle");
+    println!("under the gap: smallest eigenvalue {:.3}", lambda[target]);
+    assert!(lambda[target] > 0.6 && lambda[target] < 0.75);
+    assert!(
+        (0..nf).all(|i| !gated[i] || scan[i]),
+        "the gate flagged a particle"
+    );
+}

@@ -99,6 +99,7 @@ module mdbc_isph
     real(c_double) :: turbulence_eps0
     integer(c_int32_t) :: ppe_amg_reuse
     real(c_double) :: divergence_relaxation
+    real(c_double) :: free_surface_interior_eigenvalue
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -147,6 +147,10 @@ pub struct MdbcParams {
     /// removes, in (0, 1] (see the Rust `Parameters::divergence_relaxation`; 1 is the paper's
     /// projection). Default 1.
     pub divergence_relaxation: f64,
+    /// Above this smallest eigenvalue of its moment matrix a particle is interior without the
+    /// free-surface scan, in [0, 1) (see the Rust `Parameters::free_surface_interior_eigenvalue`;
+    /// Marrone et al. 2010: 0.75); 0 disables it. Default 0.
+    pub free_surface_interior_eigenvalue: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -222,6 +226,7 @@ impl From<&Parameters> for MdbcParams {
             turbulence_eps0: p.turbulence_eps0,
             ppe_amg_reuse: c_count(p.ppe_amg_reuse),
             divergence_relaxation: p.divergence_relaxation,
+            free_surface_interior_eigenvalue: p.free_surface_interior_eigenvalue,
         }
     }
 }
@@ -315,6 +320,7 @@ impl MdbcParams {
             turbulence_eps0: self.turbulence_eps0,
             ppe_amg_reuse: count(self.ppe_amg_reuse, "ppe_amg_reuse")?,
             divergence_relaxation: self.divergence_relaxation,
+            free_surface_interior_eigenvalue: self.free_surface_interior_eigenvalue,
             ..Parameters::default()
         };
         p.validate()
