@@ -69,7 +69,7 @@ pub struct Parameters {
     /// gate. The scan flags particles of a disordered bulk that have a gap of about `h` on one
     /// side, often in the bottom layer, whose dummies keep them from the `div r` test; their
     /// `p = 0` is a hole in the pressure field. Default 0 (measured effect of 0.75 in
-    /// docs/VALIDATION.md: the pressure noise under waves at 5-6 s a third of that without it).
+    /// docs/VALIDATION.md: a third of the pressure noise under waves at 5-8 s).
     #[serde(default)]
     pub free_surface_interior_eigenvalue: Real,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
@@ -119,7 +119,8 @@ pub struct Parameters {
     /// white noise that grows as the step shrinks. A share below 1 removes it over `1 / alpha`
     /// steps instead, so the pressure averages that error out; the wall rows, the free surface,
     /// the body force and the volume-error source act in full. Default 1 (measured effect of
-    /// 0.5 in docs/VALIDATION.md: a third of the pressure noise under early waves, none later).
+    /// 0.5 in docs/VALIDATION.md: a half to a third of the pressure noise in the first seconds
+    /// of a wave train, little later).
     #[serde(default = "default_divergence_relaxation")]
     pub divergence_relaxation: Real,
     /// Relaxation coefficient `gamma` of the volume-error source `gamma rho (1 - C/C_ref) / dt^2`
