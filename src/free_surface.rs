@@ -1,7 +1,7 @@
 //! Free-surface detection: the divergence of position, refined by the scan of Marrone et al.
 //! (2010) where the support is only partly cut.
 
-use crate::math::{perp, Matrix, Real, Vector};
+use crate::math::{perp, Real, Vector};
 use crate::neighbours::Pairs;
 use rayon::prelude::*;
 
@@ -24,7 +24,8 @@ pub const SCAN_UPPER: Real = 1.9;
 ///
 /// With `interior_eigenvalue > 0`, a particle at or above `threshold` whose moment matrix
 /// `B_i = -sum_j V r_ij (x) grad_i W_ij` (the matrix Eq. 3 inverts; `tr B_i = div r_i`) has a
-/// smallest eigenvalue above it is interior without the scan: its support is full in every
+/// smallest eigenvalue (`moment_eigenvalue[i]`, from [`crate::operators::correction_matrices`])
+/// above it is interior without the scan: its support is full in every
 /// direction (Marrone et al. 2010 use 0.75). The scan alone flags particles of a disordered bulk
 /// that happen to have a gap of about `h` on one side, and their `p = 0` is a hole in the
 /// pressure field; near a wall the dummies fill the support, so the gate is what keeps such
@@ -34,9 +35,9 @@ pub fn detect(
     div_r: &[Real],
     threshold: Real,
     interior_eigenvalue: Real,
+    moment_eigenvalue: &[Real],
     h: Real,
     n_fluid: usize,
-    volume: Real,
 ) -> Vec<bool> {
     (0..div_r.len())
         .into_par_iter()
@@ -48,9 +49,7 @@ pub fn detect(
             if d >= SCAN_UPPER && pairs.range(i).all(|k| (pairs.j[k] as usize) < n_fluid) {
                 return false;
             }
-            if interior_eigenvalue > 0.0
-                && smallest_moment_eigenvalue(pairs, i, volume) > interior_eigenvalue
-            {
+            if interior_eigenvalue > 0.0 && moment_eigenvalue[i] > interior_eigenvalue {
                 return false;
             }
             // grad C_i = sum_j V grad_i W_ij points into the fluid.
@@ -78,17 +77,4 @@ pub fn detect(
             !occupied
         })
         .collect()
-}
-
-/// Smallest eigenvalue of the symmetric part of `B_i = -sum_j V r_ij (x) grad_i W_ij` (1 in a
-/// full support of a regular lattice, 0 where one direction is empty).
-pub fn smallest_moment_eigenvalue(pairs: &Pairs, i: usize, volume: Real) -> Real {
-    let mut b = Matrix::zeros();
-    for k in pairs.range(i) {
-        b -= pairs.rij[k] * pairs.gw[k].transpose();
-    }
-    let s = (b + b.transpose()) * (0.5 * volume);
-    let half_trace = 0.5 * (s[(0, 0)] + s[(1, 1)]);
-    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    half_trace - (half_trace * half_trace - det).max(0.0).sqrt()
 }

@@ -38,14 +38,14 @@ pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
 /// amplifies noise, so the correction falls back to the identity (the plain kernel gradient);
 /// between that and `eigenvalue_floor` (`Parameters::correction_eigenvalue_floor`, default
 /// [`CORRECTION_EIGENVALUE_FLOOR`]) the moment matrix is regularised; a floor of 0 inverts it
-/// exactly, as Eq. 3 is printed. Returns the matrices and the number of fallbacks.
+/// exactly, as Eq. 3 is printed.
 pub fn correction_matrices(
     pairs: &Pairs,
     volume: Real,
     min_eigenvalue: Real,
     eigenvalue_floor: Real,
-) -> (Vec<Matrix>, usize) {
-    let out: Vec<(Matrix, bool)> = (0..pairs.len())
+) -> Corrections {
+    let out: Vec<(Matrix, Real, bool)> = (0..pairs.len())
         .into_par_iter()
         .map(|i| {
             let mut a = Matrix::zeros();
@@ -55,8 +55,24 @@ pub fn correction_matrices(
             correction_from_moment(&a, min_eigenvalue, eigenvalue_floor)
         })
         .collect();
-    let fallbacks = out.iter().filter(|(_, f)| *f).count();
-    (out.into_iter().map(|(m, _)| m).collect(), fallbacks)
+    Corrections {
+        fallbacks: out.iter().filter(|o| o.2).count(),
+        smallest_eigenvalue: out.iter().map(|o| o.1).collect(),
+        matrices: out.into_iter().map(|o| o.0).collect(),
+    }
+}
+
+/// What [`correction_matrices`] returns for each particle.
+#[derive(Clone, Debug)]
+pub struct Corrections {
+    /// The correction matrices `L_i`.
+    pub matrices: Vec<Matrix>,
+    /// Smallest eigenvalue of the symmetric part of each moment matrix, before regularisation
+    /// (about 1 in a full support, 0.487 in the top row of water at rest at h = 1.3 dx; the
+    /// free-surface detection's interior gate reads it).
+    pub smallest_eigenvalue: Vec<Real>,
+    /// How many fell back to the identity.
+    pub fallbacks: usize,
 }
 
 /// Default of `Parameters::correction_eigenvalue_floor` (dimensionless): the smallest eigenvalue
@@ -75,8 +91,9 @@ pub const CORRECTION_EIGENVALUE_FLOOR: Real = 0.45;
 
 /// Inverse of a 2x2 moment matrix, regularised so that its symmetric part's smallest eigenvalue
 /// is at least `floor`; or the identity (and `true`) when that eigenvalue is below
-/// `min_eigenvalue` or not positive (too few neighbours for any correction).
-fn correction_from_moment(a: &Matrix, min_eigenvalue: Real, floor: Real) -> (Matrix, bool) {
+/// `min_eigenvalue` or not positive (too few neighbours for any correction). The eigenvalue
+/// comes back too.
+fn correction_from_moment(a: &Matrix, min_eigenvalue: Real, floor: Real) -> (Matrix, Real, bool) {
     let s = Matrix::new(
         a[(0, 0)],
         0.5 * (a[(0, 1)] + a[(1, 0)]),
@@ -88,7 +105,7 @@ fn correction_from_moment(a: &Matrix, min_eigenvalue: Real, floor: Real) -> (Mat
     let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
     let lmin = 0.5 * tr - disc;
     if !(lmin.is_finite() && lmin >= min_eigenvalue && lmin > 0.0) {
-        return (Matrix::identity(), true);
+        return (Matrix::identity(), lmin, true);
     }
     let a = if lmin < floor {
         a + Matrix::identity() * (floor - lmin)
@@ -96,8 +113,8 @@ fn correction_from_moment(a: &Matrix, min_eigenvalue: Real, floor: Real) -> (Mat
         *a
     };
     match a.try_inverse() {
-        Some(l) if l.iter().all(|x| x.is_finite()) => (l, false),
-        _ => (Matrix::identity(), true),
+        Some(l) if l.iter().all(|x| x.is_finite()) => (l, lmin, false),
+        _ => (Matrix::identity(), lmin, true),
     }
 }
 

@@ -687,7 +687,7 @@ impl Solver {
         times.neighbours += lap.split();
         let kernel_sum = operators::kernel_sums(&pairs, volume, self.kernel.w(0.0));
         let div_r = operators::position_divergence(&pairs, volume);
-        let (correction, _) = operators::correction_matrices(
+        let corrections = operators::correction_matrices(
             &pairs,
             volume,
             self.params.correction_min_eigenvalue,
@@ -698,10 +698,11 @@ impl Solver {
             &div_r,
             self.params.free_surface_threshold,
             self.params.free_surface_interior_eigenvalue,
+            &corrections.smallest_eigenvalue,
             self.kernel.h(),
             nf,
-            volume,
         );
+        let correction = corrections.matrices;
         let surface_distance: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {

@@ -30,8 +30,11 @@ fn tank() -> (Vec<Vector>, usize, Pairs, WendlandC2) {
 fn corrected_gradient_reproduces_a_linear_field() {
     let (pos, nf, pairs, _) = tank();
     let v = DX * DX;
-    let (l, fallbacks) =
-        operators::correction_matrices(&pairs, v, 0.2, operators::CORRECTION_EIGENVALUE_FLOOR);
+    let operators::Corrections {
+        matrices: l,
+        fallbacks,
+        ..
+    } = operators::correction_matrices(&pairs, v, 0.2, operators::CORRECTION_EIGENVALUE_FLOOR);
     let f: Vec<f64> = pos.iter().map(|r| 3.0 + 2.0 * r.x - 5.0 * r.y).collect();
     let mut checked = 0;
     let mut near_wall = 0;
@@ -284,9 +287,9 @@ fn divergence_relaxation_scales_the_carried_divergence() {
             if bump {
                 let p = &mut state.particles;
                 for i in 0..p.n_fluid {
-                    // A radial source of 2 mm/s peak, 6 dx across, centred 12 dx from every
-                    // wall and the surface: div v = 2 eps s'(r) / r + eps s''(r) ..., nonzero
-                    // only inside it.
+                    // A radial source v = (2e-3 / R) d (1 - |d|^2 / R^2)^2, R = 6 dx (at most
+                    // 0.6 mm/s), centred 12 dx above the floor, 13 dx below the surface and
+                    // 25 dx from the side walls: its divergence is nonzero only within R.
                     let d = p.position[i] - Vector::new(0.25, 0.12);
                     let r = d.norm() / (6.0 * DX);
                     if r < 1.0 {
@@ -361,11 +364,9 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
         let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
         let v = DX * DX;
         let div_r = operators::position_divergence(&pairs, v);
-        let lambda: Vec<f64> = (0..nf)
-            .map(|i| free_surface::smallest_moment_eigenvalue(&pairs, i, v))
-            .collect();
-        let scan = free_surface::detect(&pairs, &div_r, 1.5, 0.0, k.h(), nf, v);
-        let gated = free_surface::detect(&pairs, &div_r, 1.5, 0.75, k.h(), nf, v);
+        let lambda = operators::correction_matrices(&pairs, v, 0.2, 0.45).smallest_eigenvalue;
+        let scan = free_surface::detect(&pairs, &div_r, 1.5, 0.0, &lambda, k.h(), nf);
+        let gated = free_surface::detect(&pairs, &div_r, 1.5, 0.75, &lambda, k.h(), nf);
         (pos, nf, lambda, scan, gated)
     };
 

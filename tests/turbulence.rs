@@ -111,7 +111,7 @@ fn production_of_a_uniform_shear_matches_nu_t_gamma_squared() {
     let grid = CellGrid::build(&pos, kernel.support());
     let pairs = Pairs::build(&pos, &pos, &grid, &kernel, |i, j| i != j);
     let volume = dx * dx;
-    let (corr, _) = operators::correction_matrices(&pairs, volume, 0.2, 0.45);
+    let corr = operators::correction_matrices(&pairs, volume, 0.2, 0.45).matrices;
     let ss = turbulence::strain_rates(&pairs, &corr, &vel, volume);
     let margin = 3.0 * kernel.support();
     let lo = margin;
