@@ -68,9 +68,9 @@ pub struct Parameters {
     /// is interior without the free-surface scan (Marrone et al. 2010: 0.75); 0 disables the
     /// gate. The scan flags particles of a disordered bulk that have a gap of about `h` on one
     /// side, often in the bottom layer, whose dummies keep them from the `div r` test; their
-    /// `p = 0` is a hole in the pressure field. Default 0 (measured effect of 0.75 in
-    /// docs/VALIDATION.md: a third of the pressure noise under waves at 5-8 s).
-    #[serde(default)]
+    /// `p = 0` is a hole in the pressure field. Default 0.75 (docs/VALIDATION.md: under waves
+    /// it cuts the pressure noise 30-100 times at 9-12 s of the 18 m wave train).
+    #[serde(default = "default_free_surface_interior_eigenvalue")]
     pub free_surface_interior_eigenvalue: Real,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
     /// shifting diffusivity. Default 0. The constant form shifts water at rest too: still water
@@ -227,6 +227,10 @@ pub struct Parameters {
     pub turbulence_eps0: Real,
 }
 
+fn default_free_surface_interior_eigenvalue() -> Real {
+    0.75
+}
+
 fn default_divergence_relaxation() -> Real {
     1.0
 }
@@ -273,7 +277,7 @@ impl Default for Parameters {
                 dt_max: None,
             },
             free_surface_threshold: 1.5,
-            free_surface_interior_eigenvalue: 0.0,
+            free_surface_interior_eigenvalue: default_free_surface_interior_eigenvalue(),
             shift_coefficient: 0.0,
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
