@@ -49,9 +49,19 @@ fn checksum(mut s: Solver, steps: usize) -> u64 {
 }
 
 fn dambreak(dx: Real, turbulence: Turbulence) -> Solver {
+    dambreak_gated(
+        dx,
+        turbulence,
+        Parameters::default().free_surface_interior_eigenvalue,
+    )
+}
+
+/// The dam break with the free-surface interior gate at `interior_gate` (0: off).
+fn dambreak_gated(dx: Real, turbulence: Turbulence, interior_gate: Real) -> Solver {
     let p = Parameters {
         dx,
         turbulence,
+        free_surface_interior_eigenvalue: interior_gate,
         ..Parameters::default()
     };
     Solver::new(p, &presets::lobovsky_tank()).expect("valid case")
@@ -59,12 +69,30 @@ fn dambreak(dx: Real, turbulence: Turbulence) -> Solver {
 
 /// (4) The laminar default is the solver as it was before the model existed: 60 steps of the
 /// dam break at dx = 20 mm (past two reorderings) give the checksum the commit before the model
-/// gave (0x00da0586d48cbb56, on one thread), with the parameter left at its default, set to
-/// laminar explicitly, and with the laminar eddy-viscosity object set by hand.
+/// gave (0x00da0586d48cbb56, on one thread), with the parameter set to laminar explicitly and
+/// with the laminar eddy-viscosity object set by hand. That solver had no interior gate in the
+/// free-surface detection, so these runs turn it off; with every parameter at its default (the
+/// gate on) the same three ways of asking for laminar flow agree with each other.
 #[test]
 fn laminar_default_is_bit_identical_to_the_solver_before_the_model() {
     const BEFORE: u64 = 0x00da_0586_d48c_bb56;
     assert_eq!(Parameters::default().turbulence, Turbulence::Laminar);
+    let no_gate = Parameters {
+        dx: 0.02,
+        free_surface_interior_eigenvalue: 0.0,
+        ..Parameters::default()
+    };
+    let plain = checksum(Solver::new(no_gate, &presets::lobovsky_tank()).unwrap(), 60);
+    let explicit = checksum(dambreak_gated(0.02, Turbulence::Laminar, 0.0), 60);
+    let mut s = dambreak_gated(0.02, Turbulence::Laminar, 0.0);
+    s.set_eddy_viscosity(Box::new(Laminar));
+    let object = checksum(s, 60);
+    assert_eq!(plain, BEFORE, "{plain:#018x}");
+    assert_eq!(explicit, BEFORE);
+    assert_eq!(object, BEFORE);
+    // With every parameter at its default (the interior gate on).
+    let gate = Parameters::default().free_surface_interior_eigenvalue;
+    assert!(gate > 0.0);
     let default = checksum(
         Solver::new(
             Parameters {
@@ -76,17 +104,18 @@ fn laminar_default_is_bit_identical_to_the_solver_before_the_model() {
         .unwrap(),
         60,
     );
-    let explicit = checksum(dambreak(0.02, Turbulence::Laminar), 60);
-    let mut s = dambreak(0.02, Turbulence::Laminar);
+    let mut s = dambreak_gated(0.02, Turbulence::Laminar, gate);
     s.set_eddy_viscosity(Box::new(Laminar));
-    let object = checksum(s, 60);
-    assert_eq!(default, BEFORE, "{default:#018x}");
-    assert_eq!(explicit, BEFORE);
-    assert_eq!(object, BEFORE);
+    assert_eq!(
+        checksum(dambreak_gated(0.02, Turbulence::Laminar, gate), 60),
+        default
+    );
+    assert_eq!(checksum(s, 60), default);
+    assert_ne!(default, BEFORE, "the gate changes this run");
     // The model does change the run.
-    let k_eps = checksum(dambreak(0.02, Turbulence::KEpsilon), 60);
-    assert_ne!(k_eps, BEFORE);
-    assert!(dambreak(0.02, Turbulence::Laminar)
+    let k_eps = checksum(dambreak_gated(0.02, Turbulence::KEpsilon, gate), 60);
+    assert_ne!(k_eps, default);
+    assert!(dambreak_gated(0.02, Turbulence::Laminar, gate)
         .turbulence_fields()
         .is_none());
 }
