@@ -69,7 +69,7 @@ pub struct Parameters {
     /// gate. The scan flags particles of a disordered bulk that have a gap of about `h` on one
     /// side, often in the bottom layer, whose dummies keep them from the `div r` test; their
     /// `p = 0` is a hole in the pressure field. Default 0.75 (docs/VALIDATION.md: under waves
-    /// it cuts the pressure noise 30-100 times at 9-12 s of the 18 m wave train).
+    /// it cuts the pressure noise 60-100 times at 9-12 s of the 18 m wave train).
     #[serde(default = "default_free_surface_interior_eigenvalue")]
     pub free_surface_interior_eigenvalue: Real,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
