@@ -335,7 +335,8 @@ fn divergence_relaxation_scales_the_carried_divergence() {
 /// between: the still tank's flags are the top row with or without it, and a particle under a
 /// gap of four particles in the bottom layer (smallest eigenvalue about 0.68: its support is cut
 /// that much) is left to the scan. The gate only ever unflags: with it, no particle is flagged
-/// that the scan alone does not flag.
+/// that the scan alone does not flag. In a jittered lattice the scan alone flags particles deep
+/// in the bulk, and the gate unflags them.
 #[test]
 fn interior_gate_sits_between_the_bulk_and_the_surface() {
     use mdbc_isph::free_surface;
@@ -348,14 +349,9 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
     let near =
         |r: &Vector, x: f64, y: f64| (r.x - x).abs() < 0.25 * DX && (r.y - y).abs() < 0.25 * DX;
     let (x0, y0) = (0.155, 0.5 * DX);
-    let flags = |gap: &[(f64, f64)]| {
-        let fluid: Vec<Vector> = g
-            .fluid
-            .iter()
-            .copied()
-            .filter(|r| !gap.iter().any(|(a, b)| near(r, x0 + a * DX, y0 + b * DX)))
-            .collect();
-        assert_eq!(fluid.len(), g.fluid.len() - gap.len());
+    // The smallest eigenvalues and the flags without and with the gate, for these fluid
+    // particles in the tank.
+    let detect = |fluid: Vec<Vector>| {
         let nf = fluid.len();
         let mut pos = fluid;
         pos.extend(g.dummies.iter().map(|d| d.position));
@@ -368,6 +364,16 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
         let scan = free_surface::detect(&pairs, &div_r, 1.5, 0.0, &lambda, k.h(), nf);
         let gated = free_surface::detect(&pairs, &div_r, 1.5, 0.75, &lambda, k.h(), nf);
         (pos, nf, lambda, scan, gated)
+    };
+    let flags = |gap: &[(f64, f64)]| {
+        let fluid: Vec<Vector> = g
+            .fluid
+            .iter()
+            .copied()
+            .filter(|r| !gap.iter().any(|(a, b)| near(r, x0 + a * DX, y0 + b * DX)))
+            .collect();
+        assert_eq!(fluid.len(), g.fluid.len() - gap.len());
+        detect(fluid)
     };
 
     let (pos, nf, lambda, scan, gated) = flags(&[]);
@@ -401,4 +407,41 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
         (0..nf).all(|i| !gated[i] || scan[i]),
         "the gate flagged a particle"
     );
+
+    // A disordered bulk: the lattice with every particle moved by up to +-0.2 or +-0.25 dx in
+    // each direction (a fixed pseudo-random sequence; the waves' bulk reaches a mean
+    // nearest-neighbour distance of 0.79 dx). The scan alone flags particles more than 3 dx
+    // below the surface, each a p = 0 hole; with the gate none is flagged there, and the top
+    // row (30 particles) stays flagged but for at most one, whose jitter filled its support.
+    let columns = (0.3 / DX).round() as usize;
+    for amplitude in [0.2, 0.25] {
+        let mut seed: u64 = 12345;
+        let mut jitter = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            2.0 * amplitude * DX * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        };
+        let fluid: Vec<Vector> = g
+            .fluid
+            .iter()
+            .map(|r| r + Vector::new(jitter(), jitter()))
+            .collect();
+        let (pos, nf, _, scan, gated) = detect(fluid);
+        let deep = |i: usize| pos[i].y < 0.2 - 3.0 * DX;
+        let count = |f: &[bool], d: bool| (0..nf).filter(|&i| deep(i) == d && f[i]).count();
+        let (deep_scan, deep_gated) = (count(&scan, true), count(&gated, true));
+        let top_gated = count(&gated, false);
+        println!(
+            "jitter {amplitude} dx: deep flags {deep_scan} (scan) / {deep_gated} (gate), \
+             top flags {} / {top_gated}",
+            count(&scan, false)
+        );
+        assert!(deep_scan > 0, "the scan flagged no deep particle");
+        assert_eq!(deep_gated, 0, "the gate left deep particles flagged");
+        assert!(
+            top_gated + 1 >= columns,
+            "{top_gated} top flags of {columns}"
+        );
+    }
 }
