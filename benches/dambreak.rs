@@ -1,15 +1,16 @@
 //! Cost of the time step on the Lobovsky et al. (2014) dam break.
 //!
 //! `cargo bench --bench dambreak -- [--dx 0.005] [--t-end 0.2] [--threads N]
-//! [--precond ilu0|amg|jacobi] [--amg-reuse N] [--steps N]` prints one table
+//! [--precond ilu0|amg|jacobi] [--amg-reuse N] [--ilu-blocks N] [--steps N]` prints one table
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
 //! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
 //! table of the time per stage of the step (`Solver::stage_times`), and the peak resident set
 //! (VmHWM of /proc/self/status, Linux) per particle. `--steps N` stops after N steps (for the
-//! finest resolutions of a scaling study); `--amg-reuse N` sets `Parameters::ppe_amg_reuse`;
-//! `--from FILE` starts from a checkpoint of the shipped case file instead of rest (the
-//! checkpoint's parameters, with `--precond` and `--amg-reuse` applied; `--t-end` is the end of
-//! the window, `--dx` is ignored).
+//! finest resolutions of a scaling study); `--amg-reuse N` sets `Parameters::ppe_amg_reuse`,
+//! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
+//! shipped case file instead of rest (the checkpoint's parameters, with `--precond`,
+//! `--amg-reuse` and `--ilu-blocks` applied; `--t-end` is the end of the window, `--dx` is
+//! ignored).
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::params::PpePreconditioner;
@@ -49,6 +50,9 @@ fn main() {
     let ppe_amg_reuse: usize = arg(&args, "--amg-reuse")
         .and_then(|s| s.parse().ok())
         .unwrap_or(Parameters::default().ppe_amg_reuse);
+    let ppe_ilu_blocks: usize = arg(&args, "--ilu-blocks")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(Parameters::default().ppe_ilu_blocks);
     // `--from FILE`: the state of a checkpoint of the shipped case (`mdbc-isph run
     // cases/dambreak_lobovsky.toml --checkpoint-every ...`), its parameters with the
     // preconditioner and reuse chosen here; `--t-end` is then the end time of the window.
@@ -61,18 +65,21 @@ fn main() {
         Some(state) => Parameters {
             ppe_preconditioner,
             ppe_amg_reuse,
+            ppe_ilu_blocks,
             ..state.parameters.clone()
         },
         None => Parameters {
             dx,
             ppe_preconditioner,
             ppe_amg_reuse,
+            ppe_ilu_blocks,
             ..Parameters::default()
         },
     };
     let dx = params.dx;
     let precond_name = match ppe_preconditioner {
         PpePreconditioner::Amg if ppe_amg_reuse > 1 => format!("amg (reuse {ppe_amg_reuse})"),
+        PpePreconditioner::Ilu0 if ppe_ilu_blocks > 1 => format!("ilu0 ({ppe_ilu_blocks} blocks)"),
         p => format!("{p:?}").to_lowercase(),
     };
     let mut solver = Solver::new(params.clone(), &presets::lobovsky_tank()).expect("valid case");

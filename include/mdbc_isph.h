@@ -476,6 +476,11 @@ typedef struct MdbcParams {
    * Marrone et al. 2010: 0.75); 0 disables it. Default 0.75.
    */
   double free_surface_interior_eigenvalue;
+  /**
+   * Diagonal blocks of the ILU(0) preconditioner, factorised and applied in parallel (>= 1;
+   * see the Rust `Parameters::ppe_ilu_blocks`). Default 1: plain ILU(0).
+   */
+  int32_t ppe_ilu_blocks;
 } MdbcParams;
 
 /**

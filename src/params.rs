@@ -155,6 +155,14 @@ pub struct Parameters {
     /// t = 1.5 s (docs/PERFORMANCE.md).
     #[serde(default = "default_ppe_amg_reuse")]
     pub ppe_amg_reuse: usize,
+    /// With the ILU(0) preconditioner (and ILU(0) as AMG's fallback): the number of diagonal
+    /// blocks it is built on, factorised and applied in parallel (block-Jacobi ILU(0),
+    /// [`crate::linsolve::BlockIlu0`]). Default 1: plain ILU(0), whose triangular solves run on
+    /// one thread. A value of the thread count or more lets them run on every thread, at the cost of
+    /// a few more iterations (the couplings between blocks are left out of the
+    /// preconditioner). The result depends on this number, never on the thread count.
+    #[serde(default = "default_ppe_ilu_blocks")]
+    pub ppe_ilu_blocks: usize,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
     pub reorder_interval: usize,
     /// Fall back to the plain kernel gradient where the smallest eigenvalue of the correction
@@ -239,6 +247,10 @@ fn default_ppe_amg_reuse() -> usize {
     16
 }
 
+fn default_ppe_ilu_blocks() -> usize {
+    1
+}
+
 fn default_turbulence_k0() -> Real {
     1e-6
 }
@@ -296,6 +308,7 @@ impl Default for Parameters {
             ppe_max_iterations: 2000,
             ppe_preconditioner: PpePreconditioner::Ilu0,
             ppe_amg_reuse: default_ppe_amg_reuse(),
+            ppe_ilu_blocks: default_ppe_ilu_blocks(),
             reorder_interval: 25,
             correction_min_eigenvalue: 0.2,
             correction_eigenvalue_floor: default_correction_eigenvalue_floor(),
@@ -449,6 +462,9 @@ impl Parameters {
         }
         if self.ppe_amg_reuse == 0 {
             return Err(bad("ppe_amg_reuse", 0, "must be at least 1"));
+        }
+        if self.ppe_ilu_blocks == 0 {
+            return Err(bad("ppe_ilu_blocks", 0, "must be at least 1"));
         }
         if !(self.correction_min_eigenvalue.is_finite()
             && (0.0..1.0).contains(&self.correction_min_eigenvalue))

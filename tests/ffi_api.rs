@@ -257,6 +257,16 @@ fn params_defaults_and_validation() {
             "ppe_amg_reuse",
         ),
         (
+            Box::new(|p| p.ppe_ilu_blocks = 0),
+            MdbcStatus::InvalidParameter,
+            "ppe_ilu_blocks",
+        ),
+        (
+            Box::new(|p| p.ppe_ilu_blocks = -1),
+            MdbcStatus::InvalidParameter,
+            "ppe_ilu_blocks",
+        ),
+        (
             Box::new(|p| p.free_surface_interior_eigenvalue = 1.0),
             MdbcStatus::InvalidParameter,
             "free_surface_interior_eigenvalue",

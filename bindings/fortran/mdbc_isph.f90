@@ -100,6 +100,7 @@ module mdbc_isph
     integer(c_int32_t) :: ppe_amg_reuse
     real(c_double) :: divergence_relaxation
     real(c_double) :: free_surface_interior_eigenvalue
+    integer(c_int32_t) :: ppe_ilu_blocks
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

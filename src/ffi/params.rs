@@ -151,6 +151,9 @@ pub struct MdbcParams {
     /// free-surface scan, in [0, 1) (see the Rust `Parameters::free_surface_interior_eigenvalue`;
     /// Marrone et al. 2010: 0.75); 0 disables it. Default 0.75.
     pub free_surface_interior_eigenvalue: f64,
+    /// Diagonal blocks of the ILU(0) preconditioner, factorised and applied in parallel (>= 1;
+    /// see the Rust `Parameters::ppe_ilu_blocks`). Default 1: plain ILU(0).
+    pub ppe_ilu_blocks: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -227,6 +230,7 @@ impl From<&Parameters> for MdbcParams {
             ppe_amg_reuse: c_count(p.ppe_amg_reuse),
             divergence_relaxation: p.divergence_relaxation,
             free_surface_interior_eigenvalue: p.free_surface_interior_eigenvalue,
+            ppe_ilu_blocks: c_count(p.ppe_ilu_blocks),
         }
     }
 }
@@ -319,6 +323,7 @@ impl MdbcParams {
             turbulence_k0: self.turbulence_k0,
             turbulence_eps0: self.turbulence_eps0,
             ppe_amg_reuse: count(self.ppe_amg_reuse, "ppe_amg_reuse")?,
+            ppe_ilu_blocks: count(self.ppe_ilu_blocks, "ppe_ilu_blocks")?,
             divergence_relaxation: self.divergence_relaxation,
             free_surface_interior_eigenvalue: self.free_surface_interior_eigenvalue,
             ..Parameters::default()

@@ -2,7 +2,7 @@
 
 use super::amg::{Amg, AmgWork};
 use super::csr::{with_csr, CsrRef};
-use super::precond::{Ilu0, Jacobi, Preconditioner};
+use super::precond::{BlockIlu0, Jacobi, Preconditioner};
 use super::vecops::{axpy, copy, dot, for_chunks, norm2};
 use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
 
@@ -30,7 +30,8 @@ pub const DEFAULT_MAX_ITERATIONS: usize = 1000;
 /// applications. Matrix-vector products, dot products and vector updates run in parallel for
 /// large systems (see [`spmv`](super::spmv)); dot products use a fixed blocked reduction, so the
 /// result is bit-for-bit reproducible, independent of rayon's scheduling and of the thread count.
-/// The ILU(0) triangular solves are sequential.
+/// The ILU(0) triangular solves are sequential unless [`BiCgStab::ilu_blocks`] splits them into
+/// blocks.
 ///
 /// Scratch vectors and preconditioner storage are kept between solves and reused when the size
 /// allows, so repeated solves of similar systems allocate (almost) nothing.
@@ -57,10 +58,15 @@ pub struct BiCgStab {
     /// is tried. Default 1: every solve builds its own hierarchy (the solver of
     /// [`Solver`](crate::Solver) takes `Parameters::ppe_amg_reuse`, 16 by default).
     pub amg_reuse: usize,
+    /// Diagonal blocks of the ILU(0) preconditioner (also the fallback's), factorised and applied
+    /// in parallel ([`BlockIlu0`]). Default 1: plain ILU(0), whose triangular solves are
+    /// sequential. The blocks depend on the matrix and this number alone, so the result does
+    /// not depend on the thread count.
+    pub ilu_blocks: usize,
     fallbacks: u64,
     amg_builds: u64,
     jacobi: Jacobi,
-    ilu: Ilu0,
+    ilu: BlockIlu0,
     amg: Amg,
     work: Workspace,
 }
@@ -109,10 +115,11 @@ impl BiCgStab {
             max_iterations: DEFAULT_MAX_ITERATIONS,
             preconditioner,
             jacobi: Jacobi::default(),
-            ilu: Ilu0::default(),
+            ilu: BlockIlu0::default(),
             amg: Amg::default(),
             fallback_to_ilu: true,
             amg_reuse: 1,
+            ilu_blocks: 1,
             fallbacks: 0,
             amg_builds: 0,
             work: Workspace::default(),
@@ -227,7 +234,7 @@ impl BiCgStab {
             }
             x.copy_from_slice(&x0);
             self.fallbacks += 1;
-            self.ilu.factor_csr(a)?;
+            self.ilu.factor_csr(a, self.ilu_blocks)?;
             return self
                 .run(a, b, x, Preconditioner::Ilu0, rest, b_norm, tol_abs)
                 .map(|info| SolveInfo {
@@ -248,7 +255,7 @@ impl BiCgStab {
         match pc {
             Preconditioner::None => {}
             Preconditioner::Jacobi => self.jacobi.update_csr(a)?,
-            Preconditioner::Ilu0 => self.ilu.factor_csr(a)?,
+            Preconditioner::Ilu0 => self.ilu.factor_csr(a, self.ilu_blocks)?,
             Preconditioner::Amg => {
                 self.setup_amg(a, keys)?;
             }

@@ -21,7 +21,7 @@ pub use amg::{
 };
 pub use bicgstab::{BiCgStab, AMG_FALLBACK_ITERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE};
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
-pub use precond::{Ilu0, Jacobi, Preconditioner};
+pub use precond::{BlockIlu0, Ilu0, Jacobi, Preconditioner};
 
 /// A square sparse matrix in compressed sparse row form (`sprs`).
 pub type CsrMatrix = sprs::CsMat<Real>;
@@ -199,6 +199,7 @@ pub(crate) fn native_solver(params: &crate::Parameters) -> BiCgStab {
         crate::params::PpePreconditioner::Amg => Preconditioner::Amg,
     };
     linear.amg_reuse = params.ppe_amg_reuse;
+    linear.ilu_blocks = params.ppe_ilu_blocks;
     linear
 }
 

@@ -1,4 +1,7 @@
-//! Preconditioners of the native BiCGStab: Jacobi (inverse diagonal) and ILU(0).
+//! Preconditioners of the native BiCGStab: Jacobi (inverse diagonal), ILU(0) and its
+//! block-Jacobi form with parallel triangular solves.
+
+use rayon::prelude::*;
 
 use super::csr::{with_csr, CsrRef};
 use super::vecops::for_chunks;
@@ -305,4 +308,254 @@ impl Ilu0 {
             z[i] = s * self.inv_pivot[i];
         }
     }
+}
+
+/// Passes of the label propagation that [`BlockIlu0`] partitions the rows with.
+const PARTITION_PASSES: usize = 3;
+
+/// Rows per parallel task of [`BlockIlu0`]'s partition.
+const PARTITION_CHUNK: usize = 1024;
+
+/// Block-Jacobi ILU(0): the rows are split into a number of blocks, and ILU(0) (as [`Ilu0`]) is
+/// built and applied on each diagonal block alone, the blocks in parallel. The couplings between
+/// blocks are left out of the preconditioner (the Krylov iteration still sees the whole matrix),
+/// which costs some iterations and buys triangular solves that run on as many threads as there
+/// are blocks. With one block it is [`Ilu0`] itself, bit for bit.
+///
+/// The partition depends on the matrix alone, never on the thread count, so a solve gives the
+/// same result on any number of threads. It starts from equal contiguous ranges of rows (the
+/// PPE's fluid rows are ordered by cell, so these are bands of space) and moves each row, three
+/// times over, to the block that holds most of its off-diagonal weight (the sum of `|a_ij|`; a
+/// tie keeps the row where it is): a row whose neighbours all lie in another block, like a wall
+/// dummy's row at the end of the PPE next to the fluid rows it interpolates, joins them.
+#[derive(Clone, Debug, Default)]
+pub struct BlockIlu0 {
+    n: usize,
+    /// The rows of the system in block order (each block in increasing row order); empty with
+    /// a single block.
+    order: Vec<usize>,
+    /// `order[start[b]..start[b + 1]]` are the rows of block `b`.
+    start: Vec<usize>,
+    /// One factorisation per block, in local row numbers.
+    factors: Vec<Ilu0>,
+}
+
+impl BlockIlu0 {
+    /// Factorises `a` in (at most) `blocks` diagonal blocks; `blocks` of 0 counts as 1, and a
+    /// system never gets more blocks than rows.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::Dimension`] for a non-square matrix; [`SolveError::Preconditioner`] as
+    /// [`Ilu0::new`] for any block (the message names the block and the row in the system's
+    /// numbering).
+    pub fn new(a: &CsrMatrix, blocks: usize) -> Result<Self, SolveError> {
+        let mut f = BlockIlu0::default();
+        f.factor(a, blocks)?;
+        Ok(f)
+    }
+
+    /// Refactorises for `a` in `blocks` blocks, reusing the allocations.
+    ///
+    /// # Errors
+    ///
+    /// As [`BlockIlu0::new`]. After an error the preconditioner is empty.
+    pub fn factor(&mut self, a: &CsrMatrix, blocks: usize) -> Result<(), SolveError> {
+        square_check("block ILU(0)", a)?;
+        with_csr(a, |m| self.factor_csr(m, blocks))
+    }
+
+    pub(crate) fn factor_csr(&mut self, a: &CsrRef<'_>, blocks: usize) -> Result<(), SolveError> {
+        let r = self.factor_inner(a, blocks);
+        if r.is_err() {
+            self.n = 0;
+            self.order.clear();
+            self.start.clear();
+            self.factors.clear();
+        }
+        r
+    }
+
+    fn factor_inner(&mut self, a: &CsrRef<'_>, blocks: usize) -> Result<(), SolveError> {
+        let n = a.nrows;
+        let k = blocks.clamp(1, n.max(1));
+        self.n = n;
+        self.order.clear();
+        self.start.clear();
+        self.factors.resize_with(k, Ilu0::default);
+        if k == 1 {
+            return self.factors[0].factor_csr(a);
+        }
+        let label = partition(a, k);
+        // Counting sort of the rows by block, stable: each block keeps increasing row order.
+        self.start.resize(k + 1, 0);
+        for &l in &label {
+            self.start[l as usize + 1] += 1;
+        }
+        for b in 0..k {
+            self.start[b + 1] += self.start[b];
+        }
+        let mut fill = self.start.clone();
+        self.order.resize(n, 0);
+        let mut local = vec![0usize; n];
+        for (i, &l) in label.iter().enumerate() {
+            let l = l as usize;
+            self.order[fill[l]] = i;
+            local[i] = fill[l] - self.start[l];
+            fill[l] += 1;
+        }
+        let (order, start) = (&self.order, &self.start);
+        self.factors
+            .par_iter_mut()
+            .enumerate()
+            .try_for_each(|(b, f)| {
+                let rows = &order[start[b]..start[b + 1]];
+                let mut indptr = Vec::with_capacity(rows.len() + 1);
+                indptr.push(0);
+                let mut indices = Vec::new();
+                let mut data = Vec::new();
+                for &i in rows {
+                    let (cols, vals) = a.row(i);
+                    for (&c, &v) in cols.iter().zip(vals) {
+                        if label[c] as usize == b {
+                            // Local numbers increase with the row numbers inside a block, so
+                            // each row's columns stay strictly increasing.
+                            indices.push(local[c]);
+                            data.push(v);
+                        }
+                    }
+                    indptr.push(indices.len());
+                }
+                let m = CsrRef {
+                    nrows: rows.len(),
+                    ncols: rows.len(),
+                    indptr: std::borrow::Cow::Owned(indptr),
+                    indices: &indices,
+                    data: &data,
+                };
+                f.factor_csr(&m).map_err(|e| match e {
+                    SolveError::Preconditioner(msg) => SolveError::Preconditioner(format!(
+                        "block {b} of {k} (rows {}): {msg}",
+                        describe_rows(rows)
+                    )),
+                    other => other,
+                })
+            })
+    }
+
+    /// Size of the factorised system.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the factorisation is empty (of a 0x0 matrix, not built, or failed).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Number of blocks of the last factorisation.
+    pub fn blocks(&self) -> usize {
+        self.factors.len()
+    }
+
+    /// The rows of block `b` of the last factorisation, in increasing order (all rows with a
+    /// single block).
+    pub fn block_rows(&self, b: usize) -> Vec<usize> {
+        if self.factors.len() <= 1 {
+            return if b == 0 {
+                (0..self.n).collect()
+            } else {
+                Vec::new()
+            };
+        }
+        match (self.start.get(b), self.start.get(b + 1)) {
+            (Some(&s), Some(&e)) => self.order[s..e].to_vec(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// `z = M^-1 r` with `M` the block-diagonal ILU(0): each block's forward and back
+    /// substitution on its own rows, the blocks in parallel.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::Dimension`] when `r` or `z` does not have [`BlockIlu0::len`] entries.
+    pub fn apply(&self, r: &[f64], z: &mut [f64]) -> Result<(), SolveError> {
+        apply_check("block ILU(0)", self.n, r, z)?;
+        self.apply_unchecked(r, z);
+        Ok(())
+    }
+
+    pub(crate) fn apply_unchecked(&self, r: &[f64], z: &mut [f64]) {
+        if self.factors.len() <= 1 {
+            if let Some(f) = self.factors.first() {
+                f.apply_unchecked(r, z);
+            }
+            return;
+        }
+        let (order, start) = (&self.order, &self.start);
+        let solved: Vec<Vec<f64>> = self
+            .factors
+            .par_iter()
+            .enumerate()
+            .map(|(b, f)| {
+                let rows = &order[start[b]..start[b + 1]];
+                let rl: Vec<f64> = rows.iter().map(|&i| r[i]).collect();
+                let mut zl = vec![0.0; rl.len()];
+                f.apply_unchecked(&rl, &mut zl);
+                zl
+            })
+            .collect();
+        for (b, zl) in solved.iter().enumerate() {
+            for (&i, &v) in order[start[b]..start[b + 1]].iter().zip(zl) {
+                z[i] = v;
+            }
+        }
+    }
+}
+
+/// "i..j" for a contiguous run of rows, otherwise the first and the count.
+fn describe_rows(rows: &[usize]) -> String {
+    match (rows.first(), rows.last()) {
+        (Some(&f), Some(&l)) if l + 1 - f == rows.len() => format!("{f}..={l}"),
+        (Some(&f), _) => format!("{} rows from {f}", rows.len()),
+        _ => "none".to_string(),
+    }
+}
+
+/// Block of every row of `a` (see [`BlockIlu0`]): equal contiguous ranges, then
+/// [`PARTITION_PASSES`] passes that move each row to the block holding most of its off-diagonal
+/// weight, every pass reading the labels of the pass before (so the result does not depend on
+/// the order rows are visited in or on the thread count).
+fn partition(a: &CsrRef<'_>, k: usize) -> Vec<u32> {
+    let n = a.nrows;
+    let mut label: Vec<u32> = (0..n).map(|i| (i * k / n) as u32).collect();
+    let mut next = vec![0u32; n];
+    for _ in 0..PARTITION_PASSES {
+        next.par_chunks_mut(PARTITION_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let mut weight = vec![0.0f64; k];
+                for (o, slot) in out.iter_mut().enumerate() {
+                    let i = c * PARTITION_CHUNK + o;
+                    let own = label[i] as usize;
+                    let (cols, vals) = a.row(i);
+                    weight.iter_mut().for_each(|w| *w = 0.0);
+                    for (&j, &v) in cols.iter().zip(vals) {
+                        if j != i {
+                            weight[label[j] as usize] += v.abs();
+                        }
+                    }
+                    let mut best = own;
+                    for (b, &w) in weight.iter().enumerate() {
+                        if w > weight[best] {
+                            best = b;
+                        }
+                    }
+                    *slot = best as u32;
+                }
+            });
+        std::mem::swap(&mut label, &mut next);
+    }
+    label
 }
