@@ -81,8 +81,8 @@ fn one_block_is_ilu0_bit_for_bit() {
 fn on_a_block_diagonal_matrix_it_is_the_exact_inverse() {
     // Two uncoupled tridiagonal systems of 60 and 60 rows: ILU(0) of a tridiagonal matrix is its
     // exact LU, so with the two blocks found the preconditioner is A^-1 and BiCGStab converges
-    // in one iteration. The partition starts from rows 0..60 and 60..120, and no row has a
-    // neighbour in the other block, so nothing moves.
+    // in one iteration. The search visits the first chain whole (60 rows, the first range),
+    // then the second, and no row has weight in the other block, so nothing moves.
     let mut e = Vec::new();
     tridiagonal(0, 60, 0.0, &mut e);
     tridiagonal(60, 60, 0.7, &mut e);
@@ -105,15 +105,18 @@ fn on_a_block_diagonal_matrix_it_is_the_exact_inverse() {
 
 #[test]
 fn rows_at_the_end_join_the_block_they_couple_to() {
-    // The PPE's layout: fluid rows ordered by cell (here a 30 x 30 grid in row-major order, rows
-    // of the grid bottom to top), then wall dummies (here one per node of the bottom grid row,
-    // `p_d - p_j = 0`, appended at the end like a floor's dummies). With two blocks the initial
-    // ranges put the dummies in the upper block; all their off-diagonal weight is on bottom-row
-    // nodes, in the lower block, so every one must move there. The initial split (row 465 of
-    // 930) lies in grid row 15; a node of grid rows 0-14 has at least 3.3 of its 4.4 of weight
-    // (left, right, below) in rows 0-15 and so in the lower block, a node of rows 16-29 at least
-    // 3.3 (left, right, above) in the upper: those stay where they started, and only row 15
-    // may change hands.
+    // The PPE's layout: fluid rows ordered by cell (here a 30 x 30 grid, node (i, j) in row
+    // 30 i + j), then wall dummies (here one per node (0, j) of the bottom grid row,
+    // `p_d - p_j = 0`, appended at the end like a floor's dummies). The search starts at row 0,
+    // node (0, 0); the row it reaches last is (29, 29), and the search from there visits the
+    // grid by Manhattan distance 58 - i - j from that corner. No grid row has a dummy column, so
+    // the search does not reach the dummies: they come last, each row its own search.
+    // Levels 0-29 hold 1 + 2 + ... + 30 = 465 = 930 / 2 rows, so the first range is the grid's
+    // upper right triangle i + j >= 29, the second the rest and every dummy. Then only a row
+    // with no neighbour in its own block moves: every grid node keeps one (the boundary nodes
+    // (0, 28), (0, 29), (28, 0), (29, 0) included), and of the dummies only dummy 29, whose
+    // node (0, 29) lies in the first block, moves there. So the blocks are exactly: the
+    // triangle and dummy 29 (466 rows), the rest (464).
     let m = 30;
     let grid = convection_diffusion(m);
     let mut e: Vec<(usize, usize, f64)> = Vec::new();
@@ -127,14 +130,13 @@ fn rows_at_the_end_join_the_block_they_couple_to() {
     }
     let a = csr(n, &e);
     let pre = BlockIlu0::new(&a, 2).unwrap();
-    let lower = pre.block_rows(0);
-    let upper = pre.block_rows(1);
-    assert_eq!(lower.len() + upper.len(), n);
-    for k in 0..m {
-        assert!(lower.contains(&(m * m + k)), "dummy {k} not with the floor");
-    }
-    assert!((0..15 * m).all(|i| lower.contains(&i)));
-    assert!((16 * m..m * m).all(|i| upper.contains(&i)));
+    let mut expected: Vec<usize> = (0..m * m).filter(|r| r / m + r % m >= 29).collect();
+    expected.push(m * m + 29);
+    let first = pre.block_rows(0);
+    assert_eq!(first, expected);
+    let second = pre.block_rows(1);
+    assert_eq!(second.len(), n - expected.len());
+    assert!(second.iter().all(|r| !expected.contains(r)));
     // And the solve converges with the blocks to the tolerance, on the true residual.
     let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 17) as f64 - 8.0).collect();
     let mut s = BiCgStab::new(Preconditioner::Ilu0);
@@ -146,7 +148,7 @@ fn rows_at_the_end_join_the_block_they_couple_to() {
 }
 
 #[test]
-fn blocks_sit_between_jacobi_and_ilu0_and_do_not_depend_on_the_thread_count() {
+fn blocks_beat_jacobi_and_do_not_depend_on_the_thread_count() {
     // 10 000 rows, above the parallel thresholds. Every block preconditioner keeps all of
     // ILU(0)'s couplings inside a block and drops only those across the (few) block
     // boundaries, so it must do better than point Jacobi, which keeps none of them (176

@@ -310,10 +310,10 @@ impl Ilu0 {
     }
 }
 
-/// Passes of the label propagation that [`BlockIlu0`] partitions the rows with.
-const PARTITION_PASSES: usize = 3;
+/// Passes of the relabelling of cut-off rows that ends [`BlockIlu0`]'s partition.
+const PARTITION_PASSES: usize = 2;
 
-/// Rows per parallel task of [`BlockIlu0`]'s partition.
+/// Rows per parallel task of that relabelling.
 const PARTITION_CHUNK: usize = 1024;
 
 /// Block-Jacobi ILU(0): the rows are split into a number of blocks, and ILU(0) (as [`Ilu0`]) is
@@ -323,11 +323,13 @@ const PARTITION_CHUNK: usize = 1024;
 /// are blocks. With one block it is [`Ilu0`] itself, bit for bit.
 ///
 /// The partition depends on the matrix alone, never on the thread count, so a solve gives the
-/// same result on any number of threads. It starts from equal contiguous ranges of rows (the
-/// PPE's fluid rows are ordered by cell, so these are bands of space) and moves each row, three
-/// times over, to the block that holds most of its off-diagonal weight (the sum of `|a_ij|`; a
-/// tie keeps the row where it is): a row whose neighbours all lie in another block, like a wall
-/// dummy's row at the end of the PPE next to the fluid rows it interpolates, joins them.
+/// same result on any number of threads. The rows are ordered by a breadth-first search of the
+/// matrix graph from a far end of each connected part, and that order is cut into equal ranges:
+/// each block is a band of search levels, and blocks meet across fronts as short as the flow is
+/// thin (a surge spread along a floor is cut across its depth, not along it). Two passes then
+/// move each row that has no off-diagonal entry in its own block to the block that holds most of
+/// its off-diagonal weight (the sum of `|a_ij|`): a wall dummy's row that a cut separated from
+/// all the fluid rows it interpolates joins them.
 #[derive(Clone, Debug, Default)]
 pub struct BlockIlu0 {
     n: usize,
@@ -523,13 +525,36 @@ fn describe_rows(rows: &[usize]) -> String {
     }
 }
 
-/// Block of every row of `a` (see [`BlockIlu0`]): equal contiguous ranges, then
-/// [`PARTITION_PASSES`] passes that move each row to the block holding most of its off-diagonal
-/// weight, every pass reading the labels of the pass before (so the result does not depend on
-/// the order rows are visited in or on the thread count).
+/// Block of every row of `a` (see [`BlockIlu0`]): the rows in the order of a breadth-first
+/// search of the matrix graph (from a far end of each connected part, found by a first search),
+/// cut into `k` equal ranges, so that each block is a band of consecutive search levels and the
+/// blocks meet across short fronts; then [`PARTITION_PASSES`] passes that move each row with no
+/// off-diagonal weight in its own block to the block holding most of it, every pass reading the
+/// labels of the pass before (so the result does not depend on the thread count).
 fn partition(a: &CsrRef<'_>, k: usize) -> Vec<u32> {
     let n = a.nrows;
-    let mut label: Vec<u32> = (0..n).map(|i| (i * k / n) as u32).collect();
+    let mut probe = vec![false; n];
+    let mut seen = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut queue = Vec::with_capacity(n);
+    for s in 0..n {
+        if seen[s] {
+            continue;
+        }
+        // The row the search from `s` reaches last: a far end of this connected part.
+        queue.clear();
+        breadth_first(a, s, &mut probe, &mut queue);
+        let far = queue.last().copied().unwrap_or(s);
+        let from = order.len();
+        breadth_first(a, far, &mut seen, &mut order);
+        debug_assert!(order.len() > from);
+    }
+    let mut label = vec![0u32; n];
+    for (pos, &i) in order.iter().enumerate() {
+        label[i] = (pos * k / n) as u32;
+    }
+    // Rows cut off from everything they couple to by a range's end (a wall dummy whose fluid
+    // neighbours all lie on the other side) move to the block with most of their weight.
     let mut next = vec![0u32; n];
     for _ in 0..PARTITION_PASSES {
         next.par_chunks_mut(PARTITION_CHUNK)
@@ -547,9 +572,11 @@ fn partition(a: &CsrRef<'_>, k: usize) -> Vec<u32> {
                         }
                     }
                     let mut best = own;
-                    for (b, &w) in weight.iter().enumerate() {
-                        if w > weight[best] {
-                            best = b;
+                    if weight[own] == 0.0 {
+                        for (b, &w) in weight.iter().enumerate() {
+                            if w > weight[best] {
+                                best = b;
+                            }
                         }
                     }
                     *slot = best as u32;
@@ -558,4 +585,22 @@ fn partition(a: &CsrRef<'_>, k: usize) -> Vec<u32> {
         std::mem::swap(&mut label, &mut next);
     }
     label
+}
+
+/// Appends to `out` the rows reached from `start` (not yet marked in `seen`) in breadth-first
+/// order, following the columns of each row, and marks them.
+fn breadth_first(a: &CsrRef<'_>, start: usize, seen: &mut [bool], out: &mut Vec<usize>) {
+    let mut head = out.len();
+    seen[start] = true;
+    out.push(start);
+    while head < out.len() {
+        let i = out[head];
+        head += 1;
+        for &j in a.row(i).0 {
+            if !seen[j] {
+                seen[j] = true;
+                out.push(j);
+            }
+        }
+    }
 }
