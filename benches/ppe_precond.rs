@@ -1,10 +1,11 @@
 //! Native PPE preconditioners side by side on the Lobovsky et al. (2014) dam break.
 //!
 //! `cargo bench --bench ppe_precond -- [--dx 0.005] [--t-end 0.1] [--steps N] [--threads 2]
-//! [--drive ilu0|amg|jacobi]` runs the dam break with the `--drive` preconditioner
-//! (default ILU(0)) driving the flow; every PPE of the run is also solved, from the same initial
-//! guess, by BiCGStab with each native preconditioner (Jacobi, ILU(0), AMG). One markdown row per
-//! preconditioner: solves, iterations mean / max, milliseconds per solve (set-up included), the
+//! [--drive ilu0|amg|jacobi] [--ilu-blocks 2,4]` runs the dam break with the `--drive`
+//! preconditioner (default ILU(0)) driving the flow; every PPE of the run is also solved, from
+//! the same initial guess, by BiCGStab with each native preconditioner (Jacobi, ILU(0), block
+//! ILU(0) with each block count of `--ilu-blocks`, default 2, AMG), one after the other, so that
+//! they share whatever else loads the machine. One markdown row per preconditioner: solves, iterations mean / max, milliseconds per solve (set-up included), the
 //! milliseconds of the preconditioner's set-up alone, and for AMG the level sizes and operator
 //! complexity of the last system. Halving `--dx` multiplies the particle count by four.
 
@@ -13,7 +14,8 @@ use std::time::Instant;
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::linsolve::{
-    Amg, BiCgStab, CsrMatrix, Ilu0, Jacobi, LinearSolver, Preconditioner, SolveError, SolveInfo,
+    Amg, BiCgStab, BlockIlu0, CsrMatrix, Jacobi, LinearSolver, Preconditioner, SolveError,
+    SolveInfo,
 };
 use mdbc_isph::params::PpePreconditioner;
 use mdbc_isph::{Parameters, Solver};
@@ -26,6 +28,7 @@ fn arg(args: &[String], name: &str) -> Option<String> {
 
 struct Entry {
     pc: Preconditioner,
+    blocks: usize,
     solver: BiCgStab,
     iterations: Vec<usize>,
     seconds: f64,
@@ -49,7 +52,7 @@ impl LinearSolver for Compare {
             let t = Instant::now();
             match e.pc {
                 Preconditioner::Jacobi => drop(Jacobi::new(a)),
-                Preconditioner::Ilu0 => drop(Ilu0::new(a)),
+                Preconditioner::Ilu0 => drop(BlockIlu0::new(a, e.blocks)),
                 Preconditioner::Amg => {
                     if let Ok(m) = Amg::new(a) {
                         *self.amg_shape.lock().unwrap() =
@@ -113,22 +116,34 @@ fn main() {
             .with_tolerance(params.ppe_tolerance)
             .with_max_iterations(params.ppe_max_iterations)
     };
-    let entries: Vec<Entry> = [
-        Preconditioner::Jacobi,
-        Preconditioner::Ilu0,
-        Preconditioner::Amg,
-    ]
-    .into_iter()
-    .map(|pc| Entry {
-        pc,
-        solver: make(pc),
-        iterations: Vec::new(),
-        seconds: 0.0,
-        setup_seconds: 0.0,
-        failures: 0,
-        first_error: None,
-    })
-    .collect();
+    let blocks: Vec<usize> = arg(&args, "--ilu-blocks")
+        .unwrap_or_else(|| "2".to_string())
+        .split(',')
+        .map(|b| {
+            b.parse()
+                .expect("--ilu-blocks: block counts separated by commas")
+        })
+        .collect();
+    let mut configurations = vec![(Preconditioner::Jacobi, 1), (Preconditioner::Ilu0, 1)];
+    configurations.extend(blocks.iter().map(|&b| (Preconditioner::Ilu0, b)));
+    configurations.push((Preconditioner::Amg, 1));
+    let entries: Vec<Entry> = configurations
+        .into_iter()
+        .map(|(pc, blocks)| {
+            let mut solver = make(pc);
+            solver.ilu_blocks = blocks;
+            Entry {
+                pc,
+                blocks,
+                solver,
+                iterations: Vec::new(),
+                seconds: 0.0,
+                setup_seconds: 0.0,
+                failures: 0,
+                first_error: None,
+            }
+        })
+        .collect();
     let entries = Arc::new(Mutex::new(entries));
     let unknowns = Arc::new(Mutex::new(Vec::new()));
     let amg_shape = Arc::new(Mutex::new((Vec::new(), 0.0)));
@@ -171,9 +186,13 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for e in entries.lock().unwrap().iter() {
         let n = e.iterations.len() + e.failures;
+        let name = if e.pc == Preconditioner::Ilu0 && e.blocks > 1 {
+            format!("ilu0, {} blocks", e.blocks)
+        } else {
+            e.pc.name().to_string()
+        };
         println!(
-            "| {} | {} | {} | {:.1} / {} | {:.2} | {:.2} |",
-            e.pc.name(),
+            "| {name} | {} | {} | {:.1} / {} | {:.2} | {:.2} |",
             n,
             e.failures,
             e.iterations.iter().sum::<usize>() as f64 / e.iterations.len().max(1) as f64,
