@@ -158,9 +158,11 @@ pub struct Parameters {
     /// With the ILU(0) preconditioner (and ILU(0) as AMG's fallback): the number of diagonal
     /// blocks it is built on, factorised and applied in parallel (block-Jacobi ILU(0),
     /// [`crate::linsolve::BlockIlu0`]). Default 1: plain ILU(0), whose triangular solves run on
-    /// one thread. A value of the thread count or more lets them run on every thread, at the cost of
-    /// a few more iterations (the couplings between blocks are left out of the
-    /// preconditioner). The result depends on this number, never on the thread count.
+    /// one thread. A value of the thread count lets them run on every thread, at the cost of more
+    /// iterations (the couplings between blocks are left out of the preconditioner: 7-18 % more
+    /// with 2 blocks on the dam break at dx = 5 mm). Measured there: 2 blocks solve 7-8 % faster
+    /// on two threads and a third slower on one (docs/PERFORMANCE.md). The result depends on
+    /// this number, never on the thread count.
     #[serde(default = "default_ppe_ilu_blocks")]
     pub ppe_ilu_blocks: usize,
     /// Steps between reorderings of the fluid particles by cell. Default 25; 0 never.
