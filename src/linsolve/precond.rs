@@ -349,15 +349,15 @@ impl BlockIlu0 {
     /// # Errors
     ///
     /// [`SolveError::Dimension`] for a non-square matrix; [`SolveError::Preconditioner`] as
-    /// [`Ilu0::new`] for any block (the message names the block and the row in the system's
-    /// numbering).
+    /// [`Ilu0::new`] for any block (with more than one block the message names the block and
+    /// its rows in the system's numbering, and the row of the pivot counted within the block).
     pub fn new(a: &CsrMatrix, blocks: usize) -> Result<Self, SolveError> {
         let mut f = BlockIlu0::default();
         f.factor(a, blocks)?;
         Ok(f)
     }
 
-    /// Refactorises for `a` in `blocks` blocks, reusing the allocations.
+    /// Refactorises for `a` in `blocks` blocks, reusing the factors' allocations.
     ///
     /// # Errors
     ///
