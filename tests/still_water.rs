@@ -1,16 +1,19 @@
 //! Paper Fig. 3: water 0.5 m deep at rest in a tank 1 m wide must stay at rest.
 //!
-//! dx = 0.01 m (5,000 fluid particles), 5 s. Checked every step: largest speed below 1 % of
-//! sqrt(g H), every PPE solve converged, no particle through a wall; at the end: floor pressure
-//! within 2 % of rho g H, free surface flat within dx / 2. The same tank with C_van switched off
-//! must do visibly worse, which shows the mechanism matters.
+//! 5 s at dx = 0.02 m (1,250 fluid particles, 25 over the depth) in the suite, and at dx = 0.01 m
+//! (5,000 fluid particles) in an ignored test of the same checks (`cargo test --release --test
+//! still_water -- --ignored`; about 6 minutes on one core). Checked every step: largest speed
+//! below 1 % of sqrt(g H), every PPE solve converged, no particle through a wall; at the end:
+//! floor pressure within 1 % of the hydrostatic value, free surface flat within dx / 2. The same
+//! tank with C_van switched off must do visibly worse, which shows the mechanism matters.
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::{Parameters, Solver, Vector};
 
 const DEPTH: f64 = 0.5;
 const WIDTH: f64 = 1.0;
-const DX: f64 = 0.01;
+/// The suite's resolution.
+const DX: f64 = 0.02;
 
 struct Run {
     max_speed: f64,
@@ -20,9 +23,9 @@ struct Run {
     crossed: usize,
 }
 
-fn run(c_van: bool, t_end: f64) -> Run {
+fn run(dx: f64, c_van: bool, t_end: f64) -> Run {
     let params = Parameters {
-        dx: DX,
+        dx,
         c_van,
         ..Parameters::default()
     };
@@ -74,52 +77,73 @@ fn run(c_van: bool, t_end: f64) -> Run {
     }
 }
 
-#[test]
-fn still_water_stays_still_for_five_seconds() {
+/// The checks of a run with C_van at resolution `dx`.
+fn assert_still(r: &Run, dx: f64, label: &str) {
     let g = 9.81;
-    let r = run(true, 5.0);
     let rho_g_h = 1000.0 * g * DEPTH;
+    // The probe is a Shepard average over the particles within one support of the floor's
+    // centre, fluid and dummies; at rest it reads the hydrostatic pressure half a spacing under
+    // the surface, rho g (H - dx / 2) (measured: 0.9800 rho g H at dx = 0.02 and 0.9900 at
+    // 0.01, both within 1e-4 of it). The bound, 1 % of that, is half the offset at dx = 0.02,
+    // so a probe that lost the dummies' share, or a drifting column, fails it.
+    let hydrostatic = 1000.0 * g * (DEPTH - 0.5 * dx);
     println!(
-        "C_van on, 5 s: max speed {:.2e} m/s ({:.4} % of sqrt(gH)), floor pressure {:.4} rho g H, surface {:.4}..{:.4} m, crossed {}",
+        "{label}: max speed {:.2e} m/s ({:.4} % of sqrt(gH)), floor pressure {:.4} rho g H \
+         ({:+.4} % of rho g (H - dx/2)), surface {:.5}..{:.5} m, crossed {}",
         r.max_speed,
         100.0 * r.max_speed / (g * DEPTH).sqrt(),
         r.floor_pressure / rho_g_h,
+        100.0 * (r.floor_pressure / hydrostatic - 1.0),
         r.surface_min,
         r.surface_max,
         r.crossed
     );
     assert!(
         r.max_speed < 0.01 * (g * DEPTH).sqrt(),
-        "max speed {}",
+        "{label}: max speed {}",
         r.max_speed
     );
     assert!(
-        (r.floor_pressure / rho_g_h - 1.0).abs() < 0.02,
-        "floor {}",
+        (r.floor_pressure / hydrostatic - 1.0).abs() < 0.01,
+        "{label}: floor {}",
         r.floor_pressure
     );
     assert!(
-        r.surface_max - r.surface_min < 0.5 * DX,
-        "surface {}..{}",
+        r.surface_max - r.surface_min < 0.5 * dx,
+        "{label}: surface {}..{}",
         r.surface_min,
         r.surface_max
     );
-    assert_eq!(r.crossed, 0);
+    assert_eq!(r.crossed, 0, "{label}");
+}
+
+#[test]
+fn still_water_stays_still_for_five_seconds() {
+    // Measured: max speed 7.2e-4 m/s (0.03 % of sqrt(g H)), floor within 3e-5 of hydrostatic.
+    assert_still(&run(DX, true, 5.0), DX, "dx = 0.02, 5 s");
+}
+
+#[test]
+#[ignore = "about 6 minutes on one core: the suite runs the same checks at dx = 0.02"]
+fn still_water_stays_still_for_five_seconds_at_one_centimetre() {
+    // Measured: max speed 3.6e-4 m/s (0.016 % of sqrt(g H)), floor within 1e-5 of hydrostatic.
+    assert_still(&run(0.01, true, 5.0), 0.01, "dx = 0.01, 5 s");
 }
 
 #[test]
 fn still_water_without_c_van_is_worse() {
     let g = 9.81;
-    let with = run(true, 1.5);
-    let without = run(false, 1.5);
+    let with = run(DX, true, 0.5);
+    let without = run(DX, false, 0.5);
     println!(
-        "1.5 s: max speed with C_van {:.2e} m/s, without {:.2e} m/s; surface spread with {:.2e} m, without {:.2e} m",
+        "dx = 0.02, 0.5 s: max speed with C_van {:.2e} m/s, without {:.2e} m/s; surface spread with {:.2e} m, without {:.2e} m",
         with.max_speed,
         without.max_speed,
         with.surface_max - with.surface_min,
         without.surface_max - without.surface_min
     );
-    // Visibly worse: an order of magnitude faster spurious motion.
+    // Visibly worse: an order of magnitude faster spurious motion (measured: 7.2e-4 against
+    // 8.8e-2 m/s, 120 times; at dx = 0.01 over 1.5 s 3.6e-4 against 0.72 m/s).
     assert!(
         without.max_speed > 10.0 * with.max_speed.max(1e-6),
         "{} vs {}",
