@@ -10,52 +10,22 @@ use std::process::Command;
 use mdbc_isph::geometry::presets;
 use mdbc_isph::{Parameters, Solver, Vector};
 
-/// The cargo profile directory of this test binary (`target/<profile>`).
-fn profile_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps")
-        .to_path_buf()
+mod common;
+use common::profile_dir;
+
+/// Builds the static and shared libraries, without the optional features, into
+/// `target/c-examples/<profile>` and returns that directory.
+fn build_libraries() -> PathBuf {
+    common::build_c_libraries("", "c-examples")
 }
 
-/// Where [`build_libraries`] puts the libraries: a target directory of their own
-/// (`target/c-examples/<profile>`). The libraries are built without the optional features; in
-/// the test's own target directory that build would replace the library the test run (for
-/// example with `--all-features`) and its doctests link against, since a crate with a `cdylib`
-/// output has no hash in its file names.
+/// Where [`build_libraries`] puts the libraries.
 fn library_dir() -> PathBuf {
-    let dir = profile_dir();
-    dir.parent()
+    profile_dir()
+        .parent()
         .unwrap()
         .join("c-examples")
-        .join(dir.file_name().unwrap())
-}
-
-/// Builds the static and shared libraries into [`library_dir`].
-fn build_libraries() -> PathBuf {
-    let dir = library_dir();
-    let target = dir.parent().unwrap();
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.args(["build", "--lib", "--target-dir"]).arg(target);
-    match profile_dir().file_name().and_then(|n| n.to_str()) {
-        Some("release") => cmd.arg("--release"),
-        _ => cmd.args(["--profile", "test"]),
-    };
-    let status = cmd
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .status()
-        .expect("run cargo");
-    assert!(status.success(), "cargo build --lib failed");
-    for lib in ["libmdbc_isph.a", "libmdbc_isph.so"] {
-        assert!(
-            dir.join(lib).exists(),
-            "{lib} not built in {}",
-            dir.display()
-        );
-    }
-    dir
+        .join(profile_dir().file_name().unwrap())
 }
 
 fn out_dir(name: &str) -> PathBuf {

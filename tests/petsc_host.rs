@@ -17,45 +17,19 @@ fn without_the_feature_petsc_is_refused() {
 }
 
 #[cfg(feature = "petsc")]
+mod common;
+
+#[cfg(feature = "petsc")]
 mod host {
     use std::path::{Path, PathBuf};
     use std::process::Command;
 
-    /// The cargo profile directory of this test binary (`target/<profile>`).
-    fn profile_dir() -> PathBuf {
-        let exe = std::env::current_exe().expect("test executable path");
-        exe.parent()
-            .and_then(Path::parent)
-            .expect("target/<profile>/deps")
-            .to_path_buf()
-    }
+    use super::common::{build_c_libraries, profile_dir};
 
-    /// Builds the shared library with the `petsc` feature, in a target directory of its own
-    /// (`target/petsc-host`) so that it does not replace the library the other C tests build
-    /// without the feature. Returns the directory holding `libmdbc_isph.so`.
+    /// Builds the shared library with the `petsc` feature into `target/petsc-host/<profile>`,
+    /// apart from the libraries the other C tests build without it, and returns that directory.
     fn build_library() -> PathBuf {
-        let dir = profile_dir();
-        let profile = dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug");
-        let target = dir.parent().unwrap().join("petsc-host");
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--lib", "--features", "petsc", "--target-dir"])
-            .arg(&target);
-        match profile {
-            "release" => cmd.arg("--release"),
-            _ => cmd.args(["--profile", "test"]),
-        };
-        let status = cmd
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .status()
-            .expect("run cargo");
-        assert!(
-            status.success(),
-            "cargo build --lib --features petsc failed"
-        );
-        let lib = target.join(profile);
-        assert!(lib.join("libmdbc_isph.so").exists(), "{}", lib.display());
-        lib
+        build_c_libraries("petsc", "petsc-host")
     }
 
     /// `pkg-config` flags of the first of `names` that it knows.
