@@ -30,18 +30,24 @@ cargo +nightly fuzz build
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-status=0
+# The targets run side by side (one process each), then each is reported in turn.
 for t in "${targets[@]}"; do
     mkdir -p "$work/$t" "artifacts/$t"
     cp corpus/"$t"/* "$work/$t"/ 2>/dev/null || true
+    (
+        set +e
+        # shellcheck disable=SC2086
+        cargo +nightly fuzz run "$t" "$work/$t" -- \
+            -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
+            -print_final_stats=1 ${extra[$t]} >"$work/$t.log" 2>&1
+        echo $? >"$work/$t.rc"
+    ) &
+done
+wait
+status=0
+for t in "${targets[@]}"; do
     log="$work/$t.log"
-    set +e
-    # shellcheck disable=SC2086
-    cargo +nightly fuzz run "$t" "$work/$t" -- \
-        -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
-        -print_final_stats=1 ${extra[$t]} >"$log" 2>&1
-    rc=$?
-    set -e
+    rc=$(cat "$work/$t.rc" 2>/dev/null || echo 1)
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
     rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
     cov=$(grep -Eo 'cov: [0-9]+ ft: [0-9]+' "$log" | tail -n 1 || true)
