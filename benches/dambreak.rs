@@ -10,8 +10,12 @@
 //! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
 //! shipped case file instead of rest (the checkpoint's parameters, with `--precond`,
 //! `--amg-reuse` and `--ilu-blocks` applied; `--t-end` is the end of the window, `--dx` is
-//! ignored).
+//! ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
+//! break: its geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
+//! `--ilu-blocks` applied where given; a case with moving walls is refused, because this bench
+//! does not drive them.
 
+use mdbc_isph::case::Case;
 use mdbc_isph::geometry::presets;
 use mdbc_isph::params::PpePreconditioner;
 use mdbc_isph::{Parameters, Solver};
@@ -25,9 +29,10 @@ fn arg(args: &[String], name: &str) -> Option<String> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let dx: f64 = arg(&args, "--dx")
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0.005);
+    let dx_arg: Option<f64> = arg(&args, "--dx").map(|s| {
+        s.parse()
+            .unwrap_or_else(|_| panic!("--dx {s:?}: expected a length in m"))
+    });
     let t_end: f64 = arg(&args, "--t-end")
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.2);
@@ -40,8 +45,22 @@ fn main() {
             .build_global()
             .expect("thread pool");
     }
+    // `--case FILE`: a case file's geometry and parameters instead of the dam break's.
+    let case = arg(&args, "--case").map(|f| {
+        let (case, _) =
+            Case::load(std::path::Path::new(&f), &[]).unwrap_or_else(|e| panic!("--case {f}: {e}"));
+        assert!(
+            case.motions.is_empty(),
+            "--case {f}: the case moves walls, which this bench does not drive"
+        );
+        case
+    });
+    let base = match &case {
+        Some(c) => c.parameters().unwrap_or_else(|e| panic!("--case: {e}")),
+        None => Parameters::default(),
+    };
     let ppe_preconditioner = match arg(&args, "--precond").as_deref() {
-        None => Parameters::default().ppe_preconditioner,
+        None => base.ppe_preconditioner,
         Some("ilu0") => PpePreconditioner::Ilu0,
         Some("amg") => PpePreconditioner::Amg,
         Some("jacobi") => PpePreconditioner::Jacobi,
@@ -49,10 +68,10 @@ fn main() {
     };
     let ppe_amg_reuse: usize = arg(&args, "--amg-reuse")
         .and_then(|s| s.parse().ok())
-        .unwrap_or(Parameters::default().ppe_amg_reuse);
+        .unwrap_or(base.ppe_amg_reuse);
     let ppe_ilu_blocks: usize = arg(&args, "--ilu-blocks")
         .and_then(|s| s.parse().ok())
-        .unwrap_or(Parameters::default().ppe_ilu_blocks);
+        .unwrap_or(base.ppe_ilu_blocks);
     // `--from FILE`: the state of a checkpoint of the shipped case (`mdbc-isph run
     // cases/dambreak_lobovsky.toml --checkpoint-every ...`), its parameters with the
     // preconditioner and reuse chosen here; `--t-end` is then the end time of the window.
@@ -69,11 +88,11 @@ fn main() {
             ..state.parameters.clone()
         },
         None => Parameters {
-            dx,
+            dx: dx_arg.unwrap_or(if case.is_some() { base.dx } else { 0.005 }),
             ppe_preconditioner,
             ppe_amg_reuse,
             ppe_ilu_blocks,
-            ..Parameters::default()
+            ..base
         },
     };
     let dx = params.dx;
@@ -82,7 +101,11 @@ fn main() {
         PpePreconditioner::Ilu0 if ppe_ilu_blocks > 1 => format!("ilu0 ({ppe_ilu_blocks} blocks)"),
         p => format!("{p:?}").to_lowercase(),
     };
-    let mut solver = Solver::new(params.clone(), &presets::lobovsky_tank()).expect("valid case");
+    let geometry = match &case {
+        Some(c) => c.geometry(),
+        None => presets::lobovsky_tank(),
+    };
+    let mut solver = Solver::new(params.clone(), &geometry).expect("valid case");
     if let Some(mut state) = from {
         state.parameters = params;
         solver
