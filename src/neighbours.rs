@@ -106,7 +106,9 @@ const CHUNK_POINTS: usize = 256;
 
 /// Neighbour lists of a set of query points, in CSR layout, with the kernel data of each pair.
 ///
-/// For pair `k` of point `i`: `rij[k] = x_i - r_j`, `w[k] = W(|rij|)`, `gw[k] = grad_i W`.
+/// For pair `k` of point `i`: `j[k]` the neighbour, `rij[k] = x_i - r_j`, `w[k] = W(|rij|)`;
+/// [`Pairs::r`] and [`Pairs::gw`] give `|rij|` and `grad_i W`, computed from `rij` and one
+/// stored factor, so a pair takes 36 bytes (4 + 16 + 8 + 8).
 #[derive(Clone, Debug, Default)]
 pub struct Pairs {
     /// `offsets[i]..offsets[i + 1]` are the pairs of point `i`.
@@ -115,12 +117,10 @@ pub struct Pairs {
     pub j: Vec<u32>,
     /// `x_i - r_j`.
     pub rij: Vec<Vector>,
-    /// `|x_i - r_j|`.
-    pub r: Vec<Real>,
     /// `W(|x_i - r_j|)`.
     pub w: Vec<Real>,
-    /// Gradient of `W` with respect to `x_i`.
-    pub gw: Vec<Vector>,
+    /// `grad_i W = rij * gw_factor` (zero for coincident points).
+    gw_factor: Vec<Real>,
 }
 
 impl Pairs {
@@ -140,6 +140,18 @@ impl Pairs {
         self.offsets[i]..self.offsets[i + 1]
     }
 
+    /// `|x_i - r_j|` of pair `k`.
+    #[inline]
+    pub fn r(&self, k: usize) -> Real {
+        self.rij[k].norm_squared().sqrt()
+    }
+
+    /// Gradient of `W` with respect to `x_i` of pair `k`: [`Kernel::grad`] bit for bit.
+    #[inline]
+    pub fn gw(&self, k: usize) -> Vector {
+        self.rij[k] * self.gw_factor[k]
+    }
+
     /// Builds the lists of `points` against the particles at `positions` held in `grid`.
     ///
     /// `accept(i, j)` selects particle `j` as a neighbour of point `i` (use it to drop the point
@@ -154,69 +166,80 @@ impl Pairs {
     ) -> Self {
         let support = kernel.support();
         let s2 = support * support;
-        // Points are processed in chunks, each chunk filling its own arrays (kernel values
-        // included) with one scratch list reused from point to point; the chunks are then
-        // concatenated in order.
-        let chunks: Vec<Pairs> = points
+        let h = kernel.h();
+        // First pass, per chunk of points in parallel: the sorted neighbour indices of each
+        // point (4 bytes a pair, the only copy made) and their counts.
+        let lists: Vec<(Vec<usize>, Vec<u32>)> = points
             .par_chunks(CHUNK_POINTS)
             .enumerate()
             .map(|(c, chunk)| {
                 let base = c * CHUNK_POINTS;
-                let guess = chunk.len() * 32;
-                let mut out = Pairs {
-                    offsets: Vec::with_capacity(chunk.len()),
-                    j: Vec::with_capacity(guess),
-                    rij: Vec::with_capacity(guess),
-                    r: Vec::with_capacity(guess),
-                    w: Vec::with_capacity(guess),
-                    gw: Vec::with_capacity(guess),
-                };
-                let mut list: Vec<(u32, Vector, Real)> = Vec::with_capacity(64);
+                let mut counts = Vec::with_capacity(chunk.len());
+                let mut js: Vec<u32> = Vec::with_capacity(chunk.len() * 32);
                 for (k, x) in chunk.iter().enumerate() {
                     let i = base + k;
-                    list.clear();
+                    let from = js.len();
                     grid.for_each_candidate(x, |j| {
-                        let d = x - positions[j];
-                        let r2 = d.norm_squared();
-                        if r2 < s2 && accept(i, j) {
-                            list.push((j as u32, d, r2.sqrt()));
+                        if (x - positions[j]).norm_squared() < s2 && accept(i, j) {
+                            js.push(j as u32);
                         }
                     });
-                    list.sort_unstable_by_key(|e| e.0);
-                    // Here `offsets` holds the number of pairs of each point of the chunk.
-                    out.offsets.push(list.len());
-                    for &(j, d, r) in &list {
-                        out.j.push(j);
-                        out.rij.push(d);
-                        out.r.push(r);
-                        out.w.push(kernel.w(r));
-                        out.gw.push(kernel.grad(&d, r));
-                    }
+                    js[from..].sort_unstable();
+                    counts.push(js.len() - from);
                 }
-                out
+                (counts, js)
             })
             .collect();
-        let total: usize = chunks.iter().map(|c| c.j.len()).sum();
-        let mut out = Pairs {
-            offsets: Vec::with_capacity(points.len() + 1),
-            j: Vec::with_capacity(total),
-            rij: Vec::with_capacity(total),
-            r: Vec::with_capacity(total),
-            w: Vec::with_capacity(total),
-            gw: Vec::with_capacity(total),
-        };
-        out.offsets.push(0);
-        for c in chunks {
-            for n in c.offsets {
-                let last = out.offsets.last().copied().unwrap_or(0);
-                out.offsets.push(last + n);
+        let mut offsets = Vec::with_capacity(points.len() + 1);
+        offsets.push(0usize);
+        for (counts, _) in &lists {
+            for &n in counts {
+                offsets.push(offsets.last().copied().unwrap_or(0) + n);
             }
-            out.j.extend_from_slice(&c.j);
-            out.rij.extend_from_slice(&c.rij);
-            out.r.extend_from_slice(&c.r);
-            out.w.extend_from_slice(&c.w);
-            out.gw.extend_from_slice(&c.gw);
         }
+        let total = *offsets.last().unwrap_or(&0);
+        // Second pass: each chunk fills its own range of the final arrays with the kernel data.
+        let mut out = Pairs {
+            offsets,
+            j: Vec::with_capacity(total),
+            rij: vec![Vector::zeros(); total],
+            w: vec![0.0; total],
+            gw_factor: vec![0.0; total],
+        };
+        for (_, js) in &lists {
+            out.j.extend_from_slice(js);
+        }
+        let mut parts = Vec::with_capacity(lists.len());
+        let (mut rij, mut w, mut gf) = (&mut out.rij[..], &mut out.w[..], &mut out.gw_factor[..]);
+        for (c, (_, js)) in lists.iter().enumerate() {
+            let n = js.len();
+            let (a, rest_rij) = rij.split_at_mut(n);
+            let (b, rest_w) = w.split_at_mut(n);
+            let (d, rest_gf) = gf.split_at_mut(n);
+            (rij, w, gf) = (rest_rij, rest_w, rest_gf);
+            parts.push((c, js, a, b, d));
+        }
+        let offsets = &out.offsets;
+        parts.into_par_iter().for_each(|(c, js, rij, w, gf)| {
+            let base = c * CHUNK_POINTS;
+            let first = offsets[base];
+            let end = (base + CHUNK_POINTS).min(points.len());
+            for i in base..end {
+                let x = points[i];
+                for k in offsets[i] - first..offsets[i + 1] - first {
+                    let d = x - positions[js[k] as usize];
+                    let r = d.norm_squared().sqrt();
+                    rij[k] = d;
+                    w[k] = kernel.w(r);
+                    // As `Kernel::grad`: rij * (dW/dr / r), zero for coincident points.
+                    gf[k] = if r <= Real::EPSILON * h {
+                        0.0
+                    } else {
+                        kernel.dw_dr(r) / r
+                    };
+                }
+            }
+        });
         out
     }
 }

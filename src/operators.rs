@@ -25,7 +25,7 @@ pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
             -volume
                 * pairs
                     .range(i)
-                    .map(|k| pairs.rij[k].dot(&pairs.gw[k]))
+                    .map(|k| pairs.rij[k].dot(&pairs.gw(k)))
                     .sum::<Real>()
         })
         .collect()
@@ -50,7 +50,7 @@ pub fn correction_matrices(
         .map(|i| {
             let mut a = Matrix::zeros();
             for k in pairs.range(i) {
-                a -= pairs.rij[k] * pairs.gw[k].transpose() * volume;
+                a -= pairs.rij[k] * pairs.gw(k).transpose() * volume;
             }
             correction_from_moment(&a, min_eigenvalue, eigenvalue_floor)
         })
@@ -130,7 +130,7 @@ pub fn gradient_scalar(
 ) -> Vector {
     let mut g = Vector::zeros();
     for k in pairs.range(i) {
-        g += pairs.gw[k] * (f[pairs.j[k] as usize] - fi);
+        g += pairs.gw(k) * (f[pairs.j[k] as usize] - fi);
     }
     l * g * volume
 }
@@ -147,7 +147,7 @@ pub fn divergence(
 ) -> Real {
     let mut d = 0.0;
     for k in pairs.range(i) {
-        d += (v[pairs.j[k] as usize] - vi).dot(&(l * pairs.gw[k]));
+        d += (v[pairs.j[k] as usize] - vi).dot(&(l * pairs.gw(k)));
     }
     d * volume
 }
@@ -165,7 +165,7 @@ pub fn gradient_vector(
 ) -> Matrix {
     let mut g = Matrix::zeros();
     for k in pairs.range(i) {
-        g += (v[pairs.j[k] as usize] - vi) * (l * pairs.gw[k]).transpose();
+        g += (v[pairs.j[k] as usize] - vi) * (l * pairs.gw(k)).transpose();
     }
     g * volume
 }
@@ -183,7 +183,7 @@ pub fn laplacian_vector(
 ) -> Vector {
     let mut s = Vector::zeros();
     for k in pairs.range(i) {
-        let f = pairs.rij[k].dot(&pairs.gw[k]) / (pairs.r[k] * pairs.r[k] + eta2);
+        let f = pairs.rij[k].dot(&pairs.gw(k)) / (pairs.r(k) * pairs.r(k) + eta2);
         s += (vi - v[pairs.j[k] as usize]) * f;
     }
     s * (2.0 * volume)
@@ -201,7 +201,7 @@ pub fn laplacian_scalar(
 ) -> Real {
     let mut s = 0.0;
     for k in pairs.range(i) {
-        let c = pairs.rij[k].dot(&pairs.gw[k]) / (pairs.r[k] * pairs.r[k] + eta2);
+        let c = pairs.rij[k].dot(&pairs.gw(k)) / (pairs.r(k) * pairs.r(k) + eta2);
         s += (fi - f[pairs.j[k] as usize]) * c;
     }
     s * 2.0 * volume
