@@ -84,15 +84,52 @@ pub fn assemble(
             particle_of.push((n_fluid + k) as u32);
         }
     }
-    // Rows are built in chunks, each with one scratch list reused from row to row; the chunks
-    // are concatenated in order.
-    let chunks: Vec<Result<RowChunk, String>> = particle_of
-        .par_chunks(ROW_CHUNK)
-        .map(|rows| {
-            let mut chunk = RowChunk::default();
+    // A row has at most one entry per pair of its particle plus the diagonal: the rows are
+    // written in place at those bounds, in parallel chunks of rows (each with one scratch list
+    // reused from row to row), and then moved together. The matrix is never held twice.
+    let nu = particle_of.len();
+    let mut bound = Vec::with_capacity(nu + 1);
+    bound.push(0usize);
+    for &pi in &particle_of {
+        let p = pi as usize;
+        let pairs = if p < n_fluid {
+            fluid.pairs.range(p).len()
+        } else {
+            dummy.pairs.range(p - n_fluid).len()
+        };
+        bound.push(bound.last().copied().unwrap_or(0) + pairs + 1);
+    }
+    let capacity = bound[nu];
+    let mut indices = vec![0usize; capacity];
+    let mut data = vec![0.0; capacity];
+    let mut rhs = vec![0.0; nu];
+    let mut lengths = vec![0usize; nu];
+    let mut parts = Vec::with_capacity(nu.div_ceil(ROW_CHUNK));
+    {
+        let (mut ind, mut dat) = (&mut indices[..], &mut data[..]);
+        let (mut rh, mut len) = (&mut rhs[..], &mut lengths[..]);
+        for first in (0..nu).step_by(ROW_CHUNK) {
+            let last = (first + ROW_CHUNK).min(nu);
+            let n = bound[last] - bound[first];
+            let (a, rest) = ind.split_at_mut(n);
+            ind = rest;
+            let (b, rest) = dat.split_at_mut(n);
+            dat = rest;
+            let (c, rest) = rh.split_at_mut(last - first);
+            rh = rest;
+            let (d, rest) = len.split_at_mut(last - first);
+            len = rest;
+            parts.push((first, a, b, c, d));
+        }
+    }
+    parts
+        .into_par_iter()
+        .try_for_each(|(first, ind, dat, rh, len)| {
+            let base = bound[first];
             let mut entries = Vec::with_capacity(64);
-            for &pi in rows {
+            for (r, (b_out, len_out)) in rh.iter_mut().zip(len.iter_mut()).enumerate() {
                 entries.clear();
+                let pi = particle_of[first + r];
                 let p = pi as usize;
                 let b = if p < n_fluid {
                     fluid_row(p, fluid, &row_of, rho, dt, &mut entries)
@@ -104,34 +141,28 @@ pub fn assemble(
                         "non-finite coefficient in the row of particle {pi}"
                     ));
                 }
-                chunk.lengths.push(entries.len());
-                chunk.indices.extend(entries.iter().map(|e| e.0 as usize));
-                chunk.data.extend(entries.iter().map(|e| e.1));
-                chunk.rhs.push(b);
+                let at = bound[first + r] - base;
+                debug_assert!(entries.len() <= bound[first + r + 1] - bound[first + r]);
+                for (k, e) in entries.iter().enumerate() {
+                    ind[at + k] = e.0 as usize;
+                    dat[at + k] = e.1;
+                }
+                *b_out = b;
+                *len_out = entries.len();
             }
-            Ok(chunk)
-        })
-        .collect();
-    let nu = particle_of.len();
+            Ok(())
+        })?;
     let mut indptr = Vec::with_capacity(nu + 1);
     indptr.push(0usize);
     let mut nnz = 0;
-    for c in &chunks {
-        nnz += c.as_ref().map_or(0, |c| c.data.len());
+    for (r, &n) in lengths.iter().enumerate() {
+        indices.copy_within(bound[r]..bound[r] + n, nnz);
+        data.copy_within(bound[r]..bound[r] + n, nnz);
+        nnz += n;
+        indptr.push(nnz);
     }
-    let mut indices = Vec::with_capacity(nnz);
-    let mut data = Vec::with_capacity(nnz);
-    let mut rhs = Vec::with_capacity(nu);
-    for c in chunks {
-        let c = c?;
-        for l in c.lengths {
-            let last = indptr.last().copied().unwrap_or(0);
-            indptr.push(last + l);
-        }
-        indices.extend_from_slice(&c.indices);
-        data.extend_from_slice(&c.data);
-        rhs.extend_from_slice(&c.rhs);
-    }
+    indices.truncate(nnz);
+    data.truncate(nnz);
     let matrix = CsrMatrix::try_new((nu, nu), indptr, indices, data)
         .map_err(|e| format!("invalid PPE pattern: {}", e.3))?;
     Ok(PpeSystem {
@@ -144,15 +175,6 @@ pub fn assemble(
 
 /// Rows per parallel task of [`assemble`].
 const ROW_CHUNK: usize = 256;
-
-/// The rows of one parallel task of [`assemble`].
-#[derive(Default)]
-struct RowChunk {
-    lengths: Vec<usize>,
-    indices: Vec<usize>,
-    data: Vec<Real>,
-    rhs: Vec<Real>,
-}
 
 /// Sorts entries by column and adds duplicates, in place.
 fn compress(e: &mut Vec<(u32, Real)>) {
