@@ -168,7 +168,7 @@ impl Pairs {
         let s2 = support * support;
         let h = kernel.h();
         // First pass, per chunk of points in parallel: the sorted neighbour indices of each
-        // point (4 bytes a pair, the only copy made) and their counts.
+        // point (4 bytes a pair, the only data copied afterwards) and their counts.
         let lists: Vec<(Vec<usize>, Vec<u32>)> = points
             .par_chunks(CHUNK_POINTS)
             .enumerate()

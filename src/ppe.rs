@@ -122,9 +122,10 @@ pub fn assemble(
             parts.push((first, a, b, c, d));
         }
     }
-    parts
+    // Each chunk's outcome, in row order, so that an error names the first bad row.
+    let outcomes: Vec<Result<(), String>> = parts
         .into_par_iter()
-        .try_for_each(|(first, ind, dat, rh, len)| {
+        .map(|(first, ind, dat, rh, len)| {
             let base = bound[first];
             let mut entries = Vec::with_capacity(64);
             for (r, (b_out, len_out)) in rh.iter_mut().zip(len.iter_mut()).enumerate() {
@@ -142,7 +143,12 @@ pub fn assemble(
                     ));
                 }
                 let at = bound[first + r] - base;
-                debug_assert!(entries.len() <= bound[first + r + 1] - bound[first + r]);
+                if entries.len() > bound[first + r + 1] - bound[first + r] {
+                    return Err(format!(
+                        "the row of particle {pi} has {} entries, more than its bound",
+                        entries.len()
+                    ));
+                }
                 for (k, e) in entries.iter().enumerate() {
                     ind[at + k] = e.0 as usize;
                     dat[at + k] = e.1;
@@ -151,7 +157,9 @@ pub fn assemble(
                 *len_out = entries.len();
             }
             Ok(())
-        })?;
+        })
+        .collect();
+    outcomes.into_iter().collect::<Result<(), String>>()?;
     let mut indptr = Vec::with_capacity(nu + 1);
     indptr.push(0usize);
     let mut nnz = 0;
