@@ -445,3 +445,73 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
         );
     }
 }
+
+/// The neighbour lists against a brute-force search over every pair: the same neighbours in
+/// index order, and the kernel data bit for bit what the kernel gives for each pair (the
+/// gradient included where a point coincides with a particle, which the kernel sets to zero),
+/// on one thread and on three.
+#[test]
+fn neighbour_lists_match_a_brute_force_search() {
+    let k = WendlandC2::new(1.3 * DX);
+    let s2 = k.support() * k.support();
+    // 2,000 particles scattered over 0.3 m x 0.2 m by a fixed linear congruential sequence,
+    // 700 query points over a slightly larger box (some outside the particles' bounding box),
+    // the first of them on particle 0.
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let positions: Vec<Vector> = (0..2000)
+        .map(|_| Vector::new(0.3 * next(), 0.2 * next()))
+        .collect();
+    let mut points: Vec<Vector> = (0..700)
+        .map(|_| Vector::new(0.34 * next() - 0.02, 0.24 * next() - 0.02))
+        .collect();
+    points[0] = positions[0];
+    let accept = |i: usize, j: usize| (i + j) % 7 != 3;
+    let grid = CellGrid::build(&positions, k.support());
+    let build = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| Pairs::build(&points, &positions, &grid, &k, accept))
+    };
+    let pairs = build(1);
+    assert_eq!(pairs.len(), points.len());
+    let mut total = 0;
+    let mut coincident = 0;
+    for (i, x) in points.iter().enumerate() {
+        let expected: Vec<usize> = (0..positions.len())
+            .filter(|&j| (x - positions[j]).norm_squared() < s2 && accept(i, j))
+            .collect();
+        let got: Vec<usize> = pairs.range(i).map(|p| pairs.j[p] as usize).collect();
+        assert_eq!(got, expected, "point {i}");
+        for p in pairs.range(i) {
+            let d = x - positions[pairs.j[p] as usize];
+            let r = d.norm();
+            assert_eq!(pairs.rij[p], d);
+            assert_eq!(pairs.r(p).to_bits(), r.to_bits());
+            assert_eq!(pairs.w[p].to_bits(), k.w(r).to_bits());
+            let (g, want) = (pairs.gw(p), k.grad(&d, r));
+            assert!(g.x.to_bits() == want.x.to_bits() && g.y.to_bits() == want.y.to_bits());
+            if r == 0.0 {
+                assert_eq!(g, Vector::zeros());
+                coincident += 1;
+            }
+        }
+        total += expected.len();
+    }
+    assert_eq!(coincident, 1, "point 0 lies on particle 0");
+    // About 2,000 / 0.06 m^2 * pi (2.6 dx)^2 * 6/7 = 61 neighbours per point inside the box.
+    assert!(total > 700 * 30, "{total} pairs");
+    let three = build(3);
+    assert_eq!(three.offsets, pairs.offsets);
+    assert_eq!(three.j, pairs.j);
+    assert_eq!(three.rij, pairs.rij);
+    assert_eq!(three.w, pairs.w);
+    assert!((0..pairs.j.len()).all(|p| three.gw(p) == pairs.gw(p)));
+}
