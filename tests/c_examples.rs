@@ -21,11 +21,7 @@ fn build_libraries() -> PathBuf {
 
 /// Where [`build_libraries`] puts the libraries.
 fn library_dir() -> PathBuf {
-    profile_dir()
-        .parent()
-        .unwrap()
-        .join("c-examples")
-        .join(profile_dir().file_name().unwrap())
+    common::library_dir("c-examples")
 }
 
 fn out_dir(name: &str) -> PathBuf {

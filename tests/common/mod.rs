@@ -13,6 +13,17 @@ pub fn profile_dir() -> PathBuf {
         .to_path_buf()
 }
 
+/// `target/<name>/<profile>`: where [`build_c_libraries`] puts the libraries it builds for
+/// `name`.
+pub fn library_dir(name: &str) -> PathBuf {
+    let profile_dir = profile_dir();
+    profile_dir
+        .parent()
+        .unwrap()
+        .join(name)
+        .join(profile_dir.file_name().unwrap())
+}
+
 /// Builds the static and shared libraries with `features` (comma-separated, may be empty) and
 /// returns `target/<name>/<profile>`, which then holds `libmdbc_isph.a` and `libmdbc_isph.so`.
 ///
@@ -51,7 +62,7 @@ pub fn build_c_libraries(features: &str, name: &str) -> PathBuf {
         "cargo build --lib --features {features:?} failed"
     );
     let built = build.join(profile);
-    let dir = targets.join(name).join(profile);
+    let dir = library_dir(name);
     std::fs::create_dir_all(&dir).unwrap();
     for lib in ["libmdbc_isph.a", "libmdbc_isph.so"] {
         let from = built.join(lib);
