@@ -181,6 +181,61 @@ pub fn assemble(
     })
 }
 
+impl PpeSystem {
+    /// The same system with the particles flagged in `pinned` (indexed by particle) held at
+    /// `p = 0`: their rows and columns removed, every other row's entries and right-hand side as
+    /// they were, the rows left in their order. This is the system [`assemble`] builds with those
+    /// particles on the free surface, bit for bit (a Dirichlet particle's pressure is zero, so
+    /// its column adds nothing to the right-hand side, and no other coefficient depends on it),
+    /// at the cost of one pass over the matrix. Flags of particles without a row are ignored.
+    pub fn pin_to_zero(&self, pinned: &[bool]) -> PpeSystem {
+        let mut row_of = self.row_of.clone();
+        let mut new_row = vec![NO_ROW; self.particle_of.len()];
+        let mut particle_of = Vec::with_capacity(self.particle_of.len());
+        for (r, &pi) in self.particle_of.iter().enumerate() {
+            let p = pi as usize;
+            if pinned.get(p).copied().unwrap_or(false) {
+                row_of[p] = NO_ROW;
+            } else {
+                new_row[r] = particle_of.len() as u32;
+                row_of[p] = new_row[r];
+                particle_of.push(pi);
+            }
+        }
+        let nu = particle_of.len();
+        let ip = self.matrix.proper_indptr();
+        let (ix, v) = (self.matrix.indices(), self.matrix.data());
+        let mut indptr = Vec::with_capacity(nu + 1);
+        indptr.push(0usize);
+        let mut indices = Vec::with_capacity(ix.len());
+        let mut data = Vec::with_capacity(ix.len());
+        let mut rhs = Vec::with_capacity(nu);
+        for (r, &nr) in new_row.iter().enumerate() {
+            if nr == NO_ROW {
+                continue;
+            }
+            for p in ip[r]..ip[r + 1] {
+                let c = new_row[ix[p]];
+                if c != NO_ROW {
+                    indices.push(c as usize);
+                    data.push(v[p]);
+                }
+            }
+            indptr.push(indices.len());
+            rhs.push(self.rhs[r]);
+        }
+        // Safe by construction: the kept columns are renumbered in their order, so every row
+        // stays sorted and within the new size.
+        let matrix = CsrMatrix::new((nu, nu), indptr, indices, data);
+        PpeSystem {
+            matrix,
+            rhs,
+            row_of,
+            particle_of,
+        }
+    }
+}
+
 /// Rows per parallel task of [`assemble`].
 const ROW_CHUNK: usize = 256;
 
@@ -261,4 +316,116 @@ fn dummy_row(
     let ve = d.edge_velocity[b.edge_of[k]];
     compress(entries);
     -rho * b.mirror_distance[k] * (ve - b.wall_velocity(k)).dot(&b.normal[k]) / dt
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{generate, presets, GeometryOptions};
+    use crate::kernel::{Kernel, WendlandC2};
+    use crate::neighbours::CellGrid;
+
+    /// Pinning particles of a system to `p = 0` gives, bit for bit, the system assembled with
+    /// them on the free surface: fluid rows (their neighbours' columns dropped), dummy rows
+    /// (their mirror weights' columns dropped, the dummy's own two entries summed either way)
+    /// and the numbering of the unknowns.
+    #[test]
+    fn pinning_equals_assembling_with_those_particles_on_the_surface() {
+        let dx = 0.02;
+        let geometry = presets::still_tank(0.4, 0.3, 0.4);
+        let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
+        let nf = g.fluid.len();
+        let mut pos = g.fluid.clone();
+        pos.extend(g.dummies.iter().map(|d| d.position));
+        // Displaced off the lattice so that the coefficients differ from row to row.
+        for (i, r) in pos.iter_mut().enumerate().take(nf) {
+            r.x += 0.1 * dx * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+            r.y += 0.1 * dx * ((i * 104729 % 11) as f64 / 11.0 - 0.5);
+        }
+        let h = 1.3 * dx;
+        let k = WendlandC2::new(h);
+        let grid = CellGrid::build(&pos, k.support());
+        let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
+        let mut boundary = Boundary::new(&g, &geometry.walls, Vector::new(0.0, 1.0));
+        boundary.active.iter_mut().for_each(|a| *a = true);
+        let mirror_pairs = Pairs::build(&boundary.mirror, &pos, &grid, &k, |_, j| j < nf);
+        let (weights, _) = boundary.mirror_weights(&mirror_pairs, &pos, h, true);
+        let correction = vec![Matrix::identity(); nf];
+        let div_v: Vec<Real> = (0..nf).map(|i| ((i % 17) as f64 - 8.0) * 0.01).collect();
+        let volume_error: Vec<Real> = (0..nf).map(|i| ((i % 5) as f64 - 2.0) * 1e-4).collect();
+        let edge_velocity: Vec<Vector> = (0..boundary.edges.len())
+            .map(|e| Vector::new(0.01 * (e % 3) as f64, -0.02 * (e % 2) as f64))
+            .collect();
+        let top = pos[..nf].iter().map(|r| r.y).fold(f64::MIN, f64::max);
+        let surface: Vec<bool> = pos[..nf].iter().map(|r| r.y > top - 0.6 * dx).collect();
+        let build = |free_surface: &[bool]| {
+            assemble(
+                nf,
+                &FluidRowInputs {
+                    pairs: &pairs,
+                    correction: &correction,
+                    free_surface,
+                    div_v: &div_v,
+                    volume_error: &volume_error,
+                    gamma: 0.05,
+                    volume: dx * dx,
+                    eta2: (0.1 * h).powi(2),
+                },
+                &DummyRowInputs {
+                    boundary: &boundary,
+                    pairs: &mirror_pairs,
+                    weights: &weights,
+                    edge_velocity: &edge_velocity,
+                },
+                1000.0,
+                1e-3,
+            )
+            .expect("finite")
+        };
+        let first = build(&surface);
+        // Every seventh interior fluid particle, including some next to the walls, and a
+        // surface particle and a dummy (no row, or not a fluid particle: ignored / dropped).
+        let mut pinned = vec![false; pos.len()];
+        let mut n_pinned = 0;
+        for i in 0..nf {
+            if !surface[i] && i % 7 == 3 {
+                pinned[i] = true;
+                n_pinned += 1;
+            }
+        }
+        let surface_one = surface.iter().position(|&s| s).expect("a surface");
+        pinned[surface_one] = true;
+        assert!(n_pinned > 20, "{n_pinned} pinned");
+        let pinned_sys = first.pin_to_zero(&pinned);
+        let mut flags = surface.clone();
+        for i in 0..nf {
+            flags[i] |= pinned[i];
+        }
+        let direct = build(&flags);
+        assert_eq!(pinned_sys.particle_of, direct.particle_of);
+        assert_eq!(pinned_sys.row_of, direct.row_of);
+        assert_eq!(
+            pinned_sys.particle_of.len(),
+            first.particle_of.len() - n_pinned
+        );
+        assert_eq!(
+            pinned_sys.matrix.indptr().raw_storage(),
+            direct.matrix.indptr().raw_storage()
+        );
+        assert_eq!(pinned_sys.matrix.indices(), direct.matrix.indices());
+        let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(pinned_sys.matrix.data()), bits(direct.matrix.data()));
+        assert_eq!(bits(&pinned_sys.rhs), bits(&direct.rhs));
+        // Pinning twice is pinning the union.
+        let mut more = vec![false; pos.len()];
+        for i in (0..nf).filter(|i| i % 11 == 5) {
+            more[i] = true;
+            flags[i] = true;
+        }
+        let twice = pinned_sys.pin_to_zero(&more);
+        let direct = build(&flags);
+        assert_eq!(twice.particle_of, direct.particle_of);
+        assert_eq!(bits(twice.matrix.data()), bits(direct.matrix.data()));
+        assert_eq!(twice.matrix.indices(), direct.matrix.indices());
+    }
 }

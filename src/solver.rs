@@ -948,33 +948,40 @@ impl Solver {
         // CAVITATION_PASSES times; what is still negative after that is clamped. Clamping alone,
         // after a single solve, leaves a particle whose neighbours' negative pressures it was
         // balanced against with an unbalanced pressure force.
-        let mut dirichlet = particles.free_surface.clone();
+        // The first pass assembles the system; each later one drops the rows and columns of the
+        // particles the pass before found in tension from it (`PpeSystem::pin_to_zero`, the
+        // system an assembly with them on the free surface gives, bit for bit).
         let mut warm = particles.pressure.clone();
         let mut iterations = 0;
         let mut pass = 0;
+        let mut cavitated_now = vec![false; particles.len()];
+        let mut previous: Option<ppe::PpeSystem> = None;
         let (system, x, info) = loop {
-            let system = ppe::assemble(
-                nf,
-                &ppe::FluidRowInputs {
-                    pairs,
-                    correction: &snap.correction,
-                    free_surface: &dirichlet,
-                    div_v: &div_v,
-                    volume_error: &volume_error,
-                    gamma: prm.volume_relaxation,
-                    volume,
-                    eta2,
-                },
-                &ppe::DummyRowInputs {
-                    boundary,
-                    pairs: &mirror_pairs,
-                    weights: &weights,
-                    edge_velocity: &v_edge,
-                },
-                prm.rho,
-                dt,
-            )
-            .map_err(|reason| StepError::Assembly { time, reason })?;
+            let system = match previous.take() {
+                Some(before) => before.pin_to_zero(&cavitated_now),
+                None => ppe::assemble(
+                    nf,
+                    &ppe::FluidRowInputs {
+                        pairs,
+                        correction: &snap.correction,
+                        free_surface: &particles.free_surface,
+                        div_v: &div_v,
+                        volume_error: &volume_error,
+                        gamma: prm.volume_relaxation,
+                        volume,
+                        eta2,
+                    },
+                    &ppe::DummyRowInputs {
+                        boundary,
+                        pairs: &mirror_pairs,
+                        weights: &weights,
+                        edge_velocity: &v_edge,
+                    },
+                    prm.rho,
+                    dt,
+                )
+                .map_err(|reason| StepError::Assembly { time, reason })?,
+            };
             times.assembly += lap.split();
             let mut x: Vec<Real> = system
                 .particle_of
@@ -999,10 +1006,8 @@ impl Solver {
             if prm.clamp_negative_pressure && pass < CAVITATION_PASSES {
                 for (r, &i) in system.particle_of.iter().enumerate() {
                     let i = i as usize;
-                    if i < nf && x[r] < 0.0 {
-                        dirichlet[i] = true;
-                        cavitated += 1;
-                    }
+                    cavitated_now[i] = i < nf && x[r] < 0.0;
+                    cavitated += usize::from(cavitated_now[i]);
                     warm[i] = x[r].max(0.0);
                 }
             }
@@ -1010,6 +1015,7 @@ impl Solver {
             if cavitated == 0 {
                 break (system, x, info);
             }
+            previous = Some(system);
         };
         let info = crate::linsolve::SolveInfo {
             iterations,
