@@ -214,10 +214,10 @@ fn hierarchy_coarsens_and_stays_sparse() {
         amg.operator_complexity()
     );
     assert_eq!(sizes[0], 40_000);
-    // Every level at most half the one above (the stopping rule), the last one small enough
-    // for the dense LU.
+    // Every level at most two thirds of the one above (the stopping rule), the last one small
+    // enough for the dense LU.
     for w in sizes.windows(2) {
-        assert!(2 * w[1] <= w[0], "{sizes:?}");
+        assert!(3 * w[1] <= 2 * w[0], "{sizes:?}");
     }
     assert!(*sizes.last().unwrap() <= amg.coarse_size, "{sizes:?}");
     // Aggregates of 3x3 nodes coarsen a 5-point stencil by about 9 per level; the smoothed

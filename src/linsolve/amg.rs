@@ -23,7 +23,9 @@
 //! 4. **Coarse operator.** `A_c = R A P` with `R = P^T` (Galerkin).
 //!
 //! Coarsening stops when a level has at most [`Amg::coarse_size`] unknowns (solved exactly by a
-//! dense LU), when aggregation no longer halves the number of unknowns, or after
+//! dense LU), when aggregation no longer cuts the number of unknowns by a third (to at most two
+//! thirds; halving, the rule before, left the dam break's hierarchies with a dense coarsest level
+//! of 230-300 unknowns, factorised at every build and solved at every cycle), or after
 //! [`MAX_LEVELS`] levels.
 //!
 //! # Application
@@ -523,7 +525,8 @@ impl Amg {
             } else {
                 let (agg, n_agg) = aggregate(&a, self.strength_threshold);
                 // Stop when aggregation stalls (isolated unknowns) or produces nothing.
-                (n_agg > 0 && 2 * n_agg <= n).then_some((agg, n_agg))
+                // (`3 n_agg <= 2 n`: see the module documentation.)
+                (n_agg > 0 && 3 * n_agg <= 2 * n).then_some((agg, n_agg))
             };
             let Some((agg, n_agg)) = aggregates else {
                 self.coarse = Some(coarse_lu(&a, depth)?);
