@@ -383,8 +383,8 @@ mod tests {
             .expect("finite")
         };
         let first = build(&surface);
-        // Every seventh interior fluid particle, including some next to the walls, and a
-        // surface particle and a dummy (no row, or not a fluid particle: ignored / dropped).
+        // Every seventh interior fluid particle, including some next to the walls, and one
+        // surface particle (it has no row: its flag is ignored).
         let mut pinned = vec![false; pos.len()];
         let mut n_pinned = 0;
         for i in 0..nf {
