@@ -166,7 +166,6 @@ impl Pairs {
     ) -> Self {
         let support = kernel.support();
         let s2 = support * support;
-        let h = kernel.h();
         // First pass, per chunk of points in parallel: the sorted neighbour indices of each
         // point (4 bytes a pair, the only data copied afterwards) and their counts.
         let lists: Vec<(Vec<usize>, Vec<u32>)> = points
@@ -231,12 +230,7 @@ impl Pairs {
                     let r = d.norm_squared().sqrt();
                     rij[k] = d;
                     w[k] = kernel.w(r);
-                    // As `Kernel::grad`: rij * (dW/dr / r), zero for coincident points.
-                    gf[k] = if r <= Real::EPSILON * h {
-                        0.0
-                    } else {
-                        kernel.dw_dr(r) / r
-                    };
+                    gf[k] = kernel.grad_factor(r);
                 }
             }
         });

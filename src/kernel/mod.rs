@@ -17,13 +17,21 @@ pub trait Kernel: Send + Sync {
     /// Radial derivative `dW/dr` at distance `r` (1/m^(DIM+1)); non-positive, zero outside the support.
     fn dw_dr(&self, r: Real) -> Real;
 
-    /// Gradient of `W(|r_ij|)` with respect to `r_i`, where `rij = r_i - r_j` and `r = |rij|`.
+    /// `(dW/dr) / r`, the factor of `rij` in [`Kernel::grad`]; zero for coincident points
+    /// (`r` at most `h` times the machine epsilon), whose gradient is set to zero.
+    #[inline]
+    fn grad_factor(&self, r: Real) -> Real {
+        if r <= Real::EPSILON * self.h() {
+            0.0
+        } else {
+            self.dw_dr(r) / r
+        }
+    }
+
+    /// Gradient of `W(|r_ij|)` with respect to `r_i`, where `rij = r_i - r_j` and `r = |rij|`:
+    /// `rij` times [`Kernel::grad_factor`].
     #[inline]
     fn grad(&self, rij: &Vector, r: Real) -> Vector {
-        if r <= Real::EPSILON * self.h() {
-            Vector::zeros()
-        } else {
-            rij * (self.dw_dr(r) / r)
-        }
+        rij * self.grad_factor(r)
     }
 }
