@@ -108,7 +108,9 @@ const CHUNK_POINTS: usize = 256;
 ///
 /// For pair `k` of point `i`: `j[k]` the neighbour, `rij[k] = x_i - r_j`, `w[k] = W(|rij|)`;
 /// [`Pairs::r`] and [`Pairs::gw`] give `|rij|` and `grad_i W`, computed from `rij` and one
-/// stored factor, so a pair takes 36 bytes (4 + 16 + 8 + 8).
+/// stored factor, so a pair takes 36 bytes (4 + 16 + 8 + 8), or 28 without the kernel values
+/// ([`Pairs::build_gradients`], for the fluid particles' list, the largest of a step, whose
+/// kernel values only the kernel sums need: `W(r(k))` gives them bit for bit).
 #[derive(Clone, Debug, Default)]
 pub struct Pairs {
     /// `offsets[i]..offsets[i + 1]` are the pairs of point `i`.
@@ -117,7 +119,7 @@ pub struct Pairs {
     pub j: Vec<u32>,
     /// `x_i - r_j`.
     pub rij: Vec<Vector>,
-    /// `W(|x_i - r_j|)`.
+    /// `W(|x_i - r_j|)`; empty for lists built by [`Pairs::build_gradients`].
     pub w: Vec<Real>,
     /// `grad_i W = rij * gw_factor` (zero for coincident points).
     gw_factor: Vec<Real>,
@@ -164,6 +166,35 @@ impl Pairs {
         kernel: &K,
         accept: impl Fn(usize, usize) -> bool + Sync,
     ) -> Self {
+        Self::build_with(points, positions, grid, kernel, accept, true)
+    }
+
+    /// As [`Pairs::build`] without the kernel values: [`Pairs::w`] is left empty, which saves
+    /// 8 of a pair's 36 bytes.
+    pub fn build_gradients<K: Kernel>(
+        points: &[Vector],
+        positions: &[Vector],
+        grid: &CellGrid,
+        kernel: &K,
+        accept: impl Fn(usize, usize) -> bool + Sync,
+    ) -> Self {
+        Self::build_with(points, positions, grid, kernel, accept, false)
+    }
+
+    /// Whether the list holds the kernel values [`Pairs::w`] (not one of
+    /// [`Pairs::build_gradients`]).
+    pub fn has_kernel_values(&self) -> bool {
+        self.w.len() == self.j.len()
+    }
+
+    fn build_with<K: Kernel>(
+        points: &[Vector],
+        positions: &[Vector],
+        grid: &CellGrid,
+        kernel: &K,
+        accept: impl Fn(usize, usize) -> bool + Sync,
+        with_w: bool,
+    ) -> Self {
         let support = kernel.support();
         let s2 = support * support;
         // First pass, per chunk of points in parallel: the sorted neighbour indices of each
@@ -202,7 +233,7 @@ impl Pairs {
             offsets,
             j: Vec::with_capacity(total),
             rij: vec![Vector::zeros(); total],
-            w: vec![0.0; total],
+            w: vec![0.0; if with_w { total } else { 0 }],
             gw_factor: vec![0.0; total],
         };
         for (_, js) in &lists {
@@ -213,7 +244,7 @@ impl Pairs {
         for (c, (_, js)) in lists.iter().enumerate() {
             let n = js.len();
             let (a, rest_rij) = rij.split_at_mut(n);
-            let (b, rest_w) = w.split_at_mut(n);
+            let (b, rest_w) = w.split_at_mut(if with_w { n } else { 0 });
             let (d, rest_gf) = gf.split_at_mut(n);
             (rij, w, gf) = (rest_rij, rest_w, rest_gf);
             parts.push((c, js, a, b, d));
@@ -229,7 +260,9 @@ impl Pairs {
                     let d = x - positions[js[k] as usize];
                     let r = d.norm_squared().sqrt();
                     rij[k] = d;
-                    w[k] = kernel.w(r);
+                    if with_w {
+                        w[k] = kernel.w(r);
+                    }
                     gf[k] = kernel.grad_factor(r);
                 }
             }

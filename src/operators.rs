@@ -5,15 +5,19 @@
 //! Every function takes the [`Pairs`] of the fluid particles and the constant particle volume
 //! `V = dx^2` (`m / rho` of the paper, incompressible).
 
+use crate::kernel::Kernel;
 use crate::math::{Matrix, Real, Vector};
 use crate::neighbours::Pairs;
 use rayon::prelude::*;
 
-/// Kernel sum `C_i = V (W(0) + sum_j W_ij)` (1 inside a full support on a lattice).
-pub fn kernel_sums(pairs: &Pairs, volume: Real, w0: Real) -> Vec<Real> {
+/// Kernel sum `C_i = V (W(0) + sum_j W_ij)` (1 inside a full support on a lattice), with
+/// `W_ij` evaluated from the pair distances (the lists of [`Pairs::build_gradients`] hold no
+/// kernel values; for those of [`Pairs::build`] this is their stored `w`, bit for bit).
+pub fn kernel_sums<K: Kernel>(pairs: &Pairs, kernel: &K, volume: Real) -> Vec<Real> {
+    let w0 = kernel.w(0.0);
     (0..pairs.len())
         .into_par_iter()
-        .map(|i| volume * (w0 + pairs.range(i).map(|k| pairs.w[k]).sum::<Real>()))
+        .map(|i| volume * (w0 + pairs.range(i).map(|k| kernel.w(pairs.r(k))).sum::<Real>()))
         .collect()
 }
 

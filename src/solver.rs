@@ -677,7 +677,7 @@ impl Solver {
         );
         times.walls += lap.split();
         let active = &boundary.active;
-        let pairs = Pairs::build(
+        let pairs = Pairs::build_gradients(
             &particles.position[..nf],
             &particles.position,
             &grid,
@@ -685,7 +685,7 @@ impl Solver {
             |i, j| j != i && (j < nf || active[j - nf]),
         );
         times.neighbours += lap.split();
-        let kernel_sum = operators::kernel_sums(&pairs, volume, self.kernel.w(0.0));
+        let kernel_sum = operators::kernel_sums(&pairs, &self.kernel, volume);
         let div_r = operators::position_divergence(&pairs, volume);
         let corrections = operators::correction_matrices(
             &pairs,

@@ -514,4 +514,19 @@ fn neighbour_lists_match_a_brute_force_search() {
     assert_eq!(three.rij, pairs.rij);
     assert_eq!(three.w, pairs.w);
     assert!((0..pairs.j.len()).all(|p| three.gw(p) == pairs.gw(p)));
+    // The list without kernel values: the same neighbours, distances and gradients, no `w`,
+    // and kernel sums from the distances equal to those summed from the stored values.
+    let lean = Pairs::build_gradients(&points, &positions, &grid, &k, accept);
+    assert!(pairs.has_kernel_values() && !lean.has_kernel_values());
+    assert!(lean.w.is_empty());
+    assert_eq!(lean.offsets, pairs.offsets);
+    assert_eq!(lean.j, pairs.j);
+    assert_eq!(lean.rij, pairs.rij);
+    assert!((0..pairs.j.len()).all(|p| lean.gw(p) == pairs.gw(p)));
+    let volume = DX * DX;
+    let sums = operators::kernel_sums(&lean, &k, volume);
+    for (i, c) in sums.iter().enumerate() {
+        let stored = volume * (k.w(0.0) + pairs.range(i).map(|p| pairs.w[p]).sum::<f64>());
+        assert_eq!(c.to_bits(), stored.to_bits(), "point {i}");
+    }
 }

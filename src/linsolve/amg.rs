@@ -464,6 +464,10 @@ impl Amg {
         if (n_known as f64) < REUSE_MIN_KNOWN * a.nrows as f64 {
             return Ok(false);
         }
+        // The finest level of the last system goes before the new one is made, so that the two
+        // are never held at once (each as large as the matrix). On an error `setup_keyed`
+        // forgets the whole hierarchy anyway.
+        self.levels[0] = Level::default();
         let (fine, inv) = row_scaled(a)?;
         // `D^-1 A` of the new system has unit diagonal like the old: its own inverse diagonal
         // is 1 up to rounding, and the kept spectral radius damps the smoother.
