@@ -100,7 +100,7 @@ pub fn assemble(
         bound.push(bound.last().copied().unwrap_or(0) + pairs + 1);
     }
     let capacity = bound[nu];
-    let mut indices = vec![0usize; capacity];
+    let mut indices = vec![0u32; capacity];
     let mut data = vec![0.0; capacity];
     let mut rhs = vec![0.0; nu];
     let mut lengths = vec![0usize; nu];
@@ -150,7 +150,7 @@ pub fn assemble(
                     ));
                 }
                 for (k, e) in entries.iter().enumerate() {
-                    ind[at + k] = e.0 as usize;
+                    ind[at + k] = e.0;
                     dat[at + k] = e.1;
                 }
                 *b_out = b;
@@ -215,9 +215,9 @@ impl PpeSystem {
                 continue;
             }
             for p in ip[r]..ip[r + 1] {
-                let c = new_row[ix[p]];
+                let c = new_row[ix[p] as usize];
                 if c != NO_ROW {
-                    indices.push(c as usize);
+                    indices.push(c);
                     data.push(v[p]);
                 }
             }

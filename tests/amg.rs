@@ -3,14 +3,14 @@
 use mdbc_isph::linsolve::{
     spmv, Amg, BiCgStab, CsrMatrix, LinearSolver, Preconditioner, SolveError,
 };
-use sprs::TriMat;
+use sprs::TriMatI;
 
 fn csr(n: usize, entries: &[(usize, usize, f64)]) -> CsrMatrix {
-    let mut t = TriMat::new((n, n));
+    let mut t = TriMatI::<f64, u32>::new((n, n));
     for &(i, j, v) in entries {
         t.add_triplet(i, j, v);
     }
-    t.to_csr()
+    t.to_csr::<usize>()
 }
 
 /// 5-point `-Δ` on the `m x m` interior nodes of the unit square (Dirichlet boundary
@@ -307,7 +307,7 @@ fn bit_identical_for_any_thread_count() {
 #[test]
 fn bad_input_is_an_error_and_leaves_it_empty() {
     let rect = {
-        let mut t = TriMat::new((3, 4));
+        let mut t = TriMatI::<f64, u32>::new((3, 4));
         t.add_triplet(0, 0, 1.0);
         t.to_csr::<usize>()
     };
@@ -394,11 +394,11 @@ fn solver_with_amg_matches_ilu0_on_the_dam_break() {
 /// sigma = 0.03, AMG leaves a residual of 0.11 after 100 iterations.
 fn shifted_poisson(m: usize, sigma: f64) -> CsrMatrix {
     let a = poisson(m);
-    let mut t = TriMat::new((m * m, m * m));
+    let mut t = TriMatI::<f64, u32>::new((m * m, m * m));
     for (v, (i, j)) in a.iter() {
-        t.add_triplet(i, j, if i == j { v - sigma } else { *v });
+        t.add_triplet(i as usize, j as usize, if i == j { v - sigma } else { *v });
     }
-    t.to_csr()
+    t.to_csr::<usize>()
 }
 
 #[test]

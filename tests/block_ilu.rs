@@ -3,14 +3,14 @@
 use mdbc_isph::linsolve::{
     BiCgStab, BlockIlu0, CsrMatrix, Ilu0, LinearSolver, Preconditioner, SolveError,
 };
-use sprs::TriMat;
+use sprs::TriMatI;
 
 fn csr(n: usize, entries: &[(usize, usize, f64)]) -> CsrMatrix {
-    let mut t = TriMat::new((n, n));
+    let mut t = TriMatI::<f64, u32>::new((n, n));
     for &(i, j, v) in entries {
         t.add_triplet(i, j, v);
     }
-    t.to_csr()
+    t.to_csr::<usize>()
 }
 
 /// Upwinded convection-diffusion on an `m x m` grid, rows in row-major order (so the equal
@@ -121,7 +121,7 @@ fn rows_at_the_end_join_the_block_they_couple_to() {
     let grid = convection_diffusion(m);
     let mut e: Vec<(usize, usize, f64)> = Vec::new();
     for (v, (i, j)) in grid.iter() {
-        e.push((i, j, *v));
+        e.push((i as usize, j as usize, *v));
     }
     let n = m * m + m;
     for k in 0..m {

@@ -4,7 +4,7 @@ use mdbc_isph::linsolve::{
     spmv, try_spmv, BiCgStab, CsrMatrix, Ilu0, Jacobi, LinearSolver, Preconditioner, SolveError,
 };
 use proptest::prelude::*;
-use sprs::TriMat;
+use sprs::TriMatI;
 
 const ALL: [Preconditioner; 4] = [
     Preconditioner::None,
@@ -14,11 +14,11 @@ const ALL: [Preconditioner; 4] = [
 ];
 
 fn csr(n: usize, m: usize, entries: &[(usize, usize, f64)]) -> CsrMatrix {
-    let mut t = TriMat::new((n, m));
+    let mut t = TriMatI::<f64, u32>::new((n, m));
     for &(i, j, v) in entries {
         t.add_triplet(i, j, v);
     }
-    t.to_csr()
+    t.to_csr::<usize>()
 }
 
 /// 5-point Laplacian `-Δ` on the interior nodes of an `m x m` grid of the unit square,
@@ -116,6 +116,7 @@ fn norm(x: &[f64]) -> f64 {
 fn true_residual(a: &CsrMatrix, b: &[f64], x: &[f64]) -> f64 {
     let mut r = b.to_vec();
     for (v, (i, j)) in a.iter() {
+        let (i, j) = (i as usize, j as usize);
         r[i] -= v * x[j];
     }
     norm(&r) / norm(b)
@@ -165,11 +166,12 @@ fn jacobi_beats_none_on_row_scaled_poisson() {
     let scale: Vec<f64> = (0..m * m)
         .map(|i| if (i / m) % 2 == 0 { 1.0 } else { 1e4 })
         .collect();
-    let mut t = TriMat::new((m * m, m * m));
+    let mut t = TriMatI::<f64, u32>::new((m * m, m * m));
     for (v, (i, j)) in a0.iter() {
+        let (i, j) = (i as usize, j as usize);
         t.add_triplet(i, j, v * scale[i]);
     }
-    let a: CsrMatrix = t.to_csr();
+    let a: CsrMatrix = t.to_csr::<usize>();
     let xs = manufactured(m);
     let b = mul(&a, &xs);
     let mut jac = BiCgStab::new(Preconditioner::Jacobi);
@@ -467,6 +469,7 @@ fn csc_input_and_spmv_agree_with_csr() {
     try_spmv(&c, &x, &mut yc).unwrap();
     let mut yd = vec![0.0; m * m];
     for (v, (i, j)) in a.iter() {
+        let (i, j) = (i as usize, j as usize);
         yd[i] += v * x[j];
     }
     for i in 0..m * m {
@@ -498,7 +501,7 @@ fn diag_dominant() -> impl Strategy<Value = (CsrMatrix, Vec<f64>)> {
         let diag = proptest::collection::vec((1.05f64..3.0, any::<bool>()), n);
         let b = proptest::collection::vec(-10.0f64..10.0, n);
         (Just(n), offdiag, diag, b).prop_map(|(n, off, diag, b)| {
-            let mut t = TriMat::new((n, n));
+            let mut t = TriMatI::<f64, u32>::new((n, n));
             let mut row_sum = vec![0.0f64; n];
             for &(i, j, v) in &off {
                 if i != j {
@@ -510,7 +513,7 @@ fn diag_dominant() -> impl Strategy<Value = (CsrMatrix, Vec<f64>)> {
                 let d = f * row_sum[i].max(0.1);
                 t.add_triplet(i, i, if neg { -d } else { d });
             }
-            (t.to_csr(), b)
+            (t.to_csr::<usize>(), b)
         })
     })
 }

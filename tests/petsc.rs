@@ -33,7 +33,7 @@ fn rel_diff(x: &[f64], y: &[f64]) -> f64 {
 /// off-diagonal entries where `drop(i, j)` holds left out (to change the pattern).
 fn model_matrix(m: usize, c: f64, drop: impl Fn(usize, usize) -> bool) -> CsrMatrix {
     let n = m * m;
-    let mut tri = sprs::TriMat::new((n, n));
+    let mut tri = sprs::TriMatI::<f64, u32>::new((n, n));
     for i in 0..m {
         for j in 0..m {
             let k = i * m + j;
@@ -57,7 +57,7 @@ fn model_matrix(m: usize, c: f64, drop: impl Fn(usize, usize) -> bool) -> CsrMat
             }
         }
     }
-    tri.to_csr()
+    tri.to_csr::<usize>()
 }
 
 fn rhs(n: usize) -> Vec<f64> {
@@ -431,14 +431,14 @@ fn failures_are_errors() {
     // diagonal entry is not stored at all (PETSc's ILU refuses to build).
     let mut ksp = PetscKsp::new("", TOL, 100).unwrap();
     for store_zero in [true, false] {
-        let mut tri = sprs::TriMat::new((2, 2));
+        let mut tri = sprs::TriMatI::<f64, u32>::new((2, 2));
         if store_zero {
             tri.add_triplet(0, 0, 0.0);
         }
         tri.add_triplet(0, 1, 1.0);
         tri.add_triplet(1, 0, 1.0);
         tri.add_triplet(1, 1, 1.0);
-        let z: CsrMatrix = tri.to_csr();
+        let z: CsrMatrix = tri.to_csr::<usize>();
         match ksp.solve(&z, &[1.0, 2.0], &mut [0.0, 0.0]) {
             Err(SolveError::Preconditioner(m)) => println!("zero pivot: {m}"),
             other => panic!("expected a preconditioner failure, got {other:?}"),

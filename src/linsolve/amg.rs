@@ -90,12 +90,7 @@ impl Csr {
             nrows: a.nrows,
             ncols: a.ncols,
             indptr: a.indptr.to_vec(),
-            indices: a
-                .indices
-                .par_iter()
-                .with_min_len(4096)
-                .map(|&c| c as u32)
-                .collect(),
+            indices: a.indices.to_vec(),
             values: a.data.to_vec(),
         }
     }

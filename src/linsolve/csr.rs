@@ -22,7 +22,7 @@ pub(crate) struct CsrRef<'a> {
     /// Row pointer, `nrows + 1` entries starting at 0.
     pub indptr: Cow<'a, [usize]>,
     /// Column index of every stored entry.
-    pub indices: &'a [usize],
+    pub indices: &'a [u32],
     /// Value of every stored entry.
     pub data: &'a [f64],
 }
@@ -49,7 +49,7 @@ impl<'a> CsrRef<'a> {
 
     /// Entries of row `i` as (column indices, values).
     #[inline]
-    pub fn row(&self, i: usize) -> (&[usize], &[f64]) {
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
         let (s, e) = (self.indptr[i], self.indptr[i + 1]);
         (&self.indices[s..e], &self.data[s..e])
     }
@@ -63,7 +63,7 @@ impl<'a> CsrRef<'a> {
                 let (cols, vals) = self.row(first + k);
                 let mut s = 0.0;
                 for (c, v) in cols.iter().zip(vals) {
-                    s += v * x[*c];
+                    s += v * x[*c as usize];
                 }
                 *yi = s;
             }
@@ -129,7 +129,7 @@ pub fn try_spmv(a: &CsrMatrix, x: &[f64], y: &mut [f64]) -> Result<(), SolveErro
             let (indices, data) = (a.indices(), a.data());
             for (j, xj) in x.iter().enumerate() {
                 for p in indptr[j]..indptr[j + 1] {
-                    y[indices[p]] += data[p] * xj;
+                    y[indices[p] as usize] += data[p] * xj;
                 }
             }
         }

@@ -23,8 +23,10 @@ pub use bicgstab::{BiCgStab, AMG_FALLBACK_ITERATIONS, DEFAULT_MAX_ITERATIONS, DE
 pub use csr::{spmv, try_spmv, SPMV_CHUNK_ROWS, SPMV_PAR_ROWS};
 pub use precond::{BlockIlu0, Ilu0, Jacobi, Preconditioner};
 
-/// A square sparse matrix in compressed sparse row form (`sprs`).
-pub type CsrMatrix = sprs::CsMat<Real>;
+/// A square sparse matrix in compressed sparse row form (`sprs`), with 32-bit column indices
+/// (12 bytes an entry instead of 16) and a 64-bit row pointer. Build one from triplets with
+/// `sprs::TriMatI::<f64, u32>::new((n, n))`, `add_triplet`, and `to_csr::<usize>()`.
+pub type CsrMatrix = sprs::CsMatI<Real, u32, usize>;
 
 /// Statistics of one solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -448,7 +448,7 @@ impl PetscKsp {
                 .ja
                 .iter()
                 .zip(a.indices)
-                .all(|(&p, &q)| p as usize == q);
+                .all(|(&p, &q)| p as u32 == q);
         if same {
             // SAFETY: `raw` is live and its matrix has `nnz` entries; the lock is held.
             if unsafe { mdbc_ksp_update_values(self.raw, a.data.as_ptr(), nnz_c) } != 0 {
@@ -467,7 +467,7 @@ impl PetscKsp {
         for i in 0..n {
             let (cols, _) = a.row(i);
             for (k, &c) in cols.iter().enumerate() {
-                if c >= a.ncols || (k > 0 && cols[k - 1] >= c) {
+                if c as usize >= a.ncols || (k > 0 && cols[k - 1] >= c) {
                     return Err(SolveError::InvalidInput(format!(
                         "row {i} of the matrix has unsorted, repeated or out-of-range column \
                          indices"

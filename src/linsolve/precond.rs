@@ -93,7 +93,7 @@ impl Jacobi {
         self.inv_diag.reserve(a.nrows);
         for i in 0..a.nrows {
             let (cols, vals) = a.row(i);
-            let d = match cols.binary_search(&i) {
+            let d = match cols.binary_search(&(i as u32)) {
                 Ok(p) => vals[p],
                 Err(_) => {
                     return Err(SolveError::Preconditioner(format!(
@@ -157,7 +157,7 @@ impl Jacobi {
 pub struct Ilu0 {
     n: usize,
     indptr: Vec<usize>,
-    indices: Vec<usize>,
+    indices: Vec<u32>,
     values: Vec<f64>,
     diag: Vec<usize>,
     inv_pivot: Vec<f64>,
@@ -226,7 +226,7 @@ impl Ilu0 {
                     "ILU(0): column indices of row {i} are not strictly increasing"
                 )));
             }
-            match cols.binary_search(&i) {
+            match cols.binary_search(&(i as u32)) {
                 Ok(p) => self.diag.push(self.indptr[i] + p),
                 Err(_) => {
                     return Err(SolveError::Preconditioner(format!(
@@ -242,21 +242,21 @@ impl Ilu0 {
                 .iter()
                 .fold(0.0f64, |m, v| m.max(v.abs()));
             for p in rs..re {
-                self.work[self.indices[p]] = p;
+                self.work[self.indices[p] as usize] = p;
             }
             for p in rs..self.diag[i] {
-                let k = self.indices[p];
+                let k = self.indices[p] as usize;
                 let lik = self.values[p] * self.inv_pivot[k];
                 self.values[p] = lik;
                 for q in self.diag[k] + 1..self.indptr[k + 1] {
-                    let w = self.work[self.indices[q]];
+                    let w = self.work[self.indices[q] as usize];
                     if w != NONE {
                         self.values[w] -= lik * self.values[q];
                     }
                 }
             }
             for p in rs..re {
-                self.work[self.indices[p]] = NONE;
+                self.work[self.indices[p] as usize] = NONE;
             }
             let d = self.values[self.diag[i]];
             let inv = 1.0 / d;
@@ -296,14 +296,14 @@ impl Ilu0 {
         for i in 0..self.n {
             let mut s = r[i];
             for p in ip[i]..self.diag[i] {
-                s -= v[p] * z[ix[p]];
+                s -= v[p] * z[ix[p] as usize];
             }
             z[i] = s;
         }
         for i in (0..self.n).rev() {
             let mut s = z[i];
             for p in self.diag[i] + 1..ip[i + 1] {
-                s -= v[p] * z[ix[p]];
+                s -= v[p] * z[ix[p] as usize];
             }
             z[i] = s * self.inv_pivot[i];
         }
@@ -399,11 +399,11 @@ impl BlockIlu0 {
         }
         let mut fill = self.start.clone();
         self.order.resize(n, 0);
-        let mut local = vec![0usize; n];
+        let mut local = vec![0u32; n];
         for (i, &l) in label.iter().enumerate() {
             let l = l as usize;
             self.order[fill[l]] = i;
-            local[i] = fill[l] - self.start[l];
+            local[i] = (fill[l] - self.start[l]) as u32;
             fill[l] += 1;
         }
         let (order, start) = (&self.order, &self.start);
@@ -419,6 +419,7 @@ impl BlockIlu0 {
                 for &i in rows {
                     let (cols, vals) = a.row(i);
                     for (&c, &v) in cols.iter().zip(vals) {
+                        let c = c as usize;
                         if label[c] as usize == b {
                             // Local numbers increase with the row numbers inside a block, so
                             // each row's columns stay strictly increasing.
@@ -567,6 +568,7 @@ fn partition(a: &CsrRef<'_>, k: usize) -> Vec<u32> {
                     let (cols, vals) = a.row(i);
                     weight.iter_mut().for_each(|w| *w = 0.0);
                     for (&j, &v) in cols.iter().zip(vals) {
+                        let j = j as usize;
                         if j != i {
                             weight[label[j] as usize] += v.abs();
                         }
@@ -597,6 +599,7 @@ fn breadth_first(a: &CsrRef<'_>, start: usize, seen: &mut [bool], out: &mut Vec<
         let i = out[head];
         head += 1;
         for &j in a.row(i).0 {
+            let j = j as usize;
             if !seen[j] {
                 seen[j] = true;
                 out.push(j);
