@@ -190,7 +190,7 @@ fn v_cycle_contracts_the_error() {
     let r0 = norm(&r);
     let cycles = 8;
     for _ in 0..cycles {
-        amg.apply(&r, &mut z).unwrap();
+        amg.apply(&a, &r, &mut z).unwrap();
         for (xi, zi) in x.iter_mut().zip(&z) {
             *xi += zi;
         }
@@ -239,7 +239,7 @@ fn small_system_is_solved_exactly() {
     assert_eq!(amg.level_sizes(), vec![121]);
     let b = rhs(121);
     let mut z = vec![0.0; 121];
-    amg.apply(&b, &mut z).unwrap();
+    amg.apply(&a, &b, &mut z).unwrap();
     let r: Vec<f64> = mul(&a, &z).iter().zip(&b).map(|(ax, bi)| bi - ax).collect();
     assert!(norm(&r) <= 1e-12 * norm(&b), "{:e}", norm(&r));
 }
@@ -322,10 +322,23 @@ fn bad_input_is_an_error_and_leaves_it_empty() {
     assert!(amg.setup(&a).is_err());
     assert!(amg.is_empty());
     // Wrong vector lengths.
-    let amg = Amg::new(&poisson(10)).unwrap();
+    let p10 = poisson(10);
+    let amg = Amg::new(&p10).unwrap();
     let mut z = vec![0.0; 99];
     assert!(matches!(
-        amg.apply(&[0.0; 100], &mut z),
+        amg.apply(&p10, &[0.0; 100], &mut z),
+        Err(SolveError::Dimension(_))
+    ));
+    // A matrix other than the one it was built for (the finest level is read from it): a
+    // different size, or the same size with other entries.
+    let mut z = vec![0.0; 100];
+    assert!(matches!(
+        amg.apply(&poisson(11), &[0.0; 100], &mut z),
+        Err(SolveError::Dimension(_))
+    ));
+    let diagonal = csr(100, &(0..100).map(|i| (i, i, 1.0)).collect::<Vec<_>>());
+    assert!(matches!(
+        amg.apply(&diagonal, &[0.0; 100], &mut z),
         Err(SolveError::Dimension(_))
     ));
     // Through BiCGStab the same error, not a panic.

@@ -4,7 +4,11 @@
 //! # Set-up
 //!
 //! The hierarchy is built for `D^-1 A` (every row divided by its diagonal, the residual likewise
-//! on application), so that the row scaling of the matrix does not matter. Level by level:
+//! on application), so that the row scaling of the matrix does not matter. `D^-1 A` is not
+//! stored: the finest level reads the caller's matrix through the row scale, entry by entry
+//! (`a_ij * (1 / a_ii)`, the value a scaled copy would hold), at the set-up and in every cycle,
+//! so [`Amg::apply`] takes the matrix the hierarchy was set up for. Only the coarser levels are
+//! stored. Level by level:
 //!
 //! 1. **Strength.** `j` is strongly connected to `i` when `|a_ij| >= theta sqrt(|a_ii a_jj|)`
 //!    ([`Amg::strength_threshold`], 0.08 by default, a common choice in two dimensions).
@@ -85,16 +89,6 @@ struct Csr {
 }
 
 impl Csr {
-    fn from_ref(a: &CsrRef<'_>) -> Self {
-        Csr {
-            nrows: a.nrows,
-            ncols: a.ncols,
-            indptr: a.indptr.to_vec(),
-            indices: a.indices.to_vec(),
-            values: a.data.to_vec(),
-        }
-    }
-
     #[inline]
     fn row(&self, i: usize) -> (&[u32], &[f64]) {
         let (s, e) = (self.indptr[i], self.indptr[i + 1]);
@@ -117,16 +111,7 @@ impl Csr {
 
     /// `y = A x`, or `y += A x` with `add`; rows in parallel for large matrices.
     fn product(&self, x: &[f64], y: &mut [f64], add: bool) {
-        par_rows(y, |first, out| {
-            for (k, yi) in out.iter_mut().enumerate() {
-                let (cols, vals) = self.row(first + k);
-                let mut s = 0.0;
-                for (c, v) in cols.iter().zip(vals) {
-                    s += v * x[*c as usize];
-                }
-                *yi = if add { *yi + s } else { s };
-            }
-        });
+        product(self, x, y, add);
     }
 
     /// The transpose, columns of each row in increasing order.
@@ -159,20 +144,93 @@ impl Csr {
             values,
         }
     }
+}
 
-    /// `A B` by Gustavson's row-by-row algorithm; the columns of a row come in the order they
-    /// are first reached, and each entry is summed in a fixed order.
-    fn matmul(&self, b: &Csr) -> Csr {
-        build_rows(self.nrows, b.ncols, |i, acc| {
-            let (ac, av) = self.row(i);
-            for (&k, &aik) in ac.iter().zip(av) {
-                let (bc, bv) = b.row(k as usize);
-                for (&j, &bkj) in bc.iter().zip(bv) {
-                    acc.add(j, aik * bkj);
-                }
-            }
-        })
+/// Row access shared by the stored levels ([`Csr`]), the caller's matrix ([`CsrRef`]) and the
+/// finest operator `D^-1 A` ([`Scaled`]), which the hierarchy does not copy: every function of
+/// the set-up and the cycle reads a level through it, entry by entry in storage order.
+trait Rows: Sync {
+    fn nrows(&self) -> usize;
+    fn ncols(&self) -> usize;
+    /// Entries `(column, value)` of row `i`, in storage order.
+    fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_;
+}
+
+impl Rows for Csr {
+    fn nrows(&self) -> usize {
+        self.nrows
     }
+    fn ncols(&self) -> usize {
+        self.ncols
+    }
+    #[inline]
+    fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
+        let (cols, vals) = self.row(i);
+        cols.iter().copied().zip(vals.iter().copied())
+    }
+}
+
+impl Rows for CsrRef<'_> {
+    fn nrows(&self) -> usize {
+        self.nrows
+    }
+    fn ncols(&self) -> usize {
+        self.ncols
+    }
+    #[inline]
+    fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
+        let (cols, vals) = self.row(i);
+        cols.iter().copied().zip(vals.iter().copied())
+    }
+}
+
+/// `D^-1 A` without a copy: row `i` of `a` times `scale[i]`, each entry `a_ij * scale[i]` (the
+/// value a scaled copy would store, bit for bit).
+struct Scaled<'a, 'b> {
+    a: &'a CsrRef<'b>,
+    scale: &'a [f64],
+}
+
+impl Rows for Scaled<'_, '_> {
+    fn nrows(&self) -> usize {
+        self.a.nrows
+    }
+    fn ncols(&self) -> usize {
+        self.a.ncols
+    }
+    #[inline]
+    fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
+        let (cols, vals) = self.a.row(i);
+        let s = self.scale[i];
+        cols.iter().copied().zip(vals.iter().map(move |&v| v * s))
+    }
+}
+
+/// `y = A x`, or `y += A x` with `add`; rows in parallel for large matrices, each row summed in
+/// storage order.
+fn product<M: Rows>(a: &M, x: &[f64], y: &mut [f64], add: bool) {
+    par_rows(y, |first, out| {
+        for (k, yi) in out.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for (c, v) in a.entries(first + k) {
+                s += v * x[c as usize];
+            }
+            *yi = if add { *yi + s } else { s };
+        }
+    });
+}
+
+/// `A B` by Gustavson's row-by-row algorithm; the columns of a row come in the order they are
+/// first reached, and each entry is summed in a fixed order.
+fn matmul<M: Rows>(a: &M, b: &Csr) -> Csr {
+    build_rows(a.nrows(), b.ncols, |i, acc| {
+        for (k, aik) in a.entries(i) {
+            let (bc, bv) = b.row(k as usize);
+            for (&j, &bkj) in bc.iter().zip(bv) {
+                acc.add(j, aik * bkj);
+            }
+        }
+    })
 }
 
 /// Sums the entries of one row being built: `marker[j]` is the position of column `j` in the
@@ -259,8 +317,14 @@ fn build_rows(
 /// One level of the hierarchy.
 #[derive(Clone, Debug, Default)]
 struct Level {
-    /// Operator of this level.
+    /// Operator of this level; on the finest level only its size, the operator being the
+    /// caller's matrix scaled by [`Amg`]'s row scale (`fine`).
     a: Csr,
+    /// Whether the operator is the caller's matrix (the finest level of a hierarchy of more
+    /// than one level), not `a`.
+    fine: bool,
+    /// Stored entries of the operator.
+    nnz: usize,
     /// `omega / a_ii` of the damped Jacobi smoother.
     scaled_inv_diag: Vec<f64>,
     /// Spectral-radius estimate of `D^-1 A` (`omega = 4 / (3 rho)`).
@@ -388,9 +452,9 @@ impl Amg {
                 a.nrows
             )));
         }
-        let r = row_scaled(a).and_then(|(fine, inv)| {
+        let r = inverse_diagonal(a, 0).and_then(|(inv, _)| {
             self.row_scale = inv;
-            self.build(fine)
+            self.build(a)
         });
         if r.is_err() {
             self.forget();
@@ -463,10 +527,10 @@ impl Amg {
         // are never held at once (each as large as the matrix). On an error `setup_keyed`
         // forgets the whole hierarchy anyway.
         self.levels[0] = Level::default();
-        let (fine, inv) = row_scaled(a)?;
+        let (inv, _) = inverse_diagonal(a, 0)?;
         // `D^-1 A` of the new system has unit diagonal like the old: its own inverse diagonal
         // is 1 up to rounding, and the kept spectral radius damps the smoother.
-        let (inv_diag, _) = inverse_diagonal(&fine, 0)?;
+        let (inv_diag, _) = inverse_diagonal(&Scaled { a, scale: &inv }, 0)?;
         let omega = 4.0 / (3.0 * frozen.rho);
         let n_coarse = frozen.p.ncols;
         let kept = &frozen.p;
@@ -482,7 +546,13 @@ impl Amg {
         frozen.served += 1;
         self.row_scale = inv;
         self.levels[0] = Level {
-            a: fine,
+            a: Csr {
+                nrows: a.nrows,
+                ncols: a.ncols,
+                ..Csr::default()
+            },
+            fine: true,
+            nnz: a.indices.len(),
             scaled_inv_diag: inv_diag.iter().map(|d| omega * d).collect(),
             rho: frozen.rho,
             p,
@@ -511,45 +581,74 @@ impl Amg {
         self.frozen = None;
     }
 
-    fn build(&mut self, mut a: Csr) -> Result<(), SolveError> {
-        loop {
-            let depth = self.levels.len();
-            let (inv_diag, rho) = jacobi_data(&a, depth)?;
-            let omega = 4.0 / (3.0 * rho);
-            let scaled_inv_diag: Vec<f64> = inv_diag.iter().map(|d| omega * d).collect();
-            let n = a.nrows;
-            let coarsest = n <= self.coarse_size || depth + 1 >= MAX_LEVELS;
-            let aggregates = if coarsest {
-                None
-            } else {
-                let (agg, n_agg) = aggregate(&a, self.strength_threshold);
-                // Stop when aggregation stalls (isolated unknowns) or produces nothing.
-                // (`3 n_agg <= 2 n`: see the module documentation.)
-                (n_agg > 0 && 3 * n_agg <= 2 * n).then_some((agg, n_agg))
-            };
-            let Some((agg, n_agg)) = aggregates else {
-                self.coarse = Some(coarse_lu(&a, depth)?);
-                self.levels.push(Level {
-                    a,
-                    scaled_inv_diag,
-                    rho,
-                    p: Csr::default(),
-                    r: Csr::default(),
-                });
-                return Ok(());
-            };
-            let p = smoothed_prolongator(&a, self.strength_threshold, omega, &agg, n_agg);
-            let r = p.transpose();
-            let coarse = r.matmul(&a.matmul(&p));
+    /// Builds the hierarchy of `D^-1 A` for the caller's `a` (the row scale set): the finest
+    /// level reads `a` through the row scale, the coarser ones are stored.
+    fn build(&mut self, a: &CsrRef<'_>) -> Result<(), SolveError> {
+        let scale = std::mem::take(&mut self.row_scale);
+        let first = self.push_level(&Scaled { a, scale: &scale }, true);
+        self.row_scale = scale;
+        let mut next = first?;
+        while let Some(a) = next {
+            next = self.push_level(&a, false)?;
+            if let Some(level) = self.levels.last_mut() {
+                level.a = a;
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds the level of operator `a` (the caller's finest when `fine`, otherwise a coarse
+    /// operator the caller then stores in it) and returns the next coarser operator, `None` when
+    /// this level is the coarsest (its LU factors made).
+    fn push_level<M: Rows>(&mut self, a: &M, fine: bool) -> Result<Option<Csr>, SolveError> {
+        let depth = self.levels.len();
+        let (inv_diag, rho) = jacobi_data(a, depth)?;
+        let omega = 4.0 / (3.0 * rho);
+        let scaled_inv_diag: Vec<f64> = inv_diag.iter().map(|d| omega * d).collect();
+        let n = a.nrows();
+        let shape = Csr {
+            nrows: n,
+            ncols: a.ncols(),
+            ..Csr::default()
+        };
+        let nnz = (0..n).map(|i| a.entries(i).count()).sum();
+        let coarsest = n <= self.coarse_size || depth + 1 >= MAX_LEVELS;
+        let aggregates = if coarsest {
+            None
+        } else {
+            let (agg, n_agg) = aggregate(a, self.strength_threshold);
+            // Stop when aggregation stalls (isolated unknowns) or produces nothing.
+            // (`3 n_agg <= 2 n`: see the module documentation.)
+            (n_agg > 0 && 3 * n_agg <= 2 * n).then_some((agg, n_agg))
+        };
+        let Some((agg, n_agg)) = aggregates else {
+            self.coarse = Some(coarse_lu(a, depth)?);
+            // The coarsest level is solved by its factors alone: a finest level that is also the
+            // coarsest (a small system) is never read through the caller's matrix.
             self.levels.push(Level {
-                a,
+                a: shape,
+                fine: false,
+                nnz,
                 scaled_inv_diag,
                 rho,
-                p,
-                r,
+                p: Csr::default(),
+                r: Csr::default(),
             });
-            a = coarse;
-        }
+            return Ok(None);
+        };
+        let p = smoothed_prolongator(a, self.strength_threshold, omega, &agg, n_agg);
+        let r = p.transpose();
+        let coarse = matmul(&r, &matmul(a, &p));
+        self.levels.push(Level {
+            a: shape,
+            fine,
+            nnz,
+            scaled_inv_diag,
+            rho,
+            p,
+            r,
+        });
+        Ok(Some(coarse))
     }
 
     /// Size of the operator (0 when not built).
@@ -569,34 +668,49 @@ impl Amg {
 
     /// Operator complexity: stored entries of all levels over those of the finest.
     pub fn operator_complexity(&self) -> f64 {
-        let fine = self.levels.first().map_or(0, |l| l.a.nnz());
+        let fine = self.levels.first().map_or(0, |l| l.nnz);
         if fine == 0 {
             return 0.0;
         }
-        self.levels.iter().map(|l| l.a.nnz()).sum::<usize>() as f64 / fine as f64
+        self.levels.iter().map(|l| l.nnz).sum::<usize>() as f64 / fine as f64
     }
 
-    /// Applies one V-cycle, `z = M^-1 r`.
+    /// Applies one V-cycle, `z = M^-1 r`, for the matrix `a` the hierarchy was set up for: the
+    /// finest level is not copied but read from `a` (scaled by its inverse diagonal as at the
+    /// set-up), so `a` must be that matrix, unchanged.
     ///
     /// # Errors
     ///
-    /// [`SolveError::Dimension`] when `r` or `z` does not have [`Amg::len`] entries.
-    pub fn apply(&self, r: &[f64], z: &mut [f64]) -> Result<(), SolveError> {
-        if r.len() != self.len() || z.len() != self.len() {
+    /// [`SolveError::Dimension`] when `a` is not [`Amg::len`] square or does not have the
+    /// finest level's number of stored entries, or `r` or `z` does not have [`Amg::len`]
+    /// entries.
+    pub fn apply(&self, a: &CsrMatrix, r: &[f64], z: &mut [f64]) -> Result<(), SolveError> {
+        let n = self.len();
+        let nnz = self.levels.first().map_or(0, |l| l.nnz);
+        if a.rows() != n || a.cols() != n || a.nnz() != nnz {
             return Err(SolveError::Dimension(format!(
-                "AMG: preconditioner of size {} applied to vectors of length {} and {}",
-                self.len(),
+                "AMG: preconditioner of size {n} with {nnz} entries applied with a {}x{} \
+                 matrix of {} entries",
+                a.rows(),
+                a.cols(),
+                a.nnz()
+            )));
+        }
+        if r.len() != n || z.len() != n {
+            return Err(SolveError::Dimension(format!(
+                "AMG: preconditioner of size {n} applied to vectors of length {} and {}",
                 r.len(),
                 z.len()
             )));
         }
         let mut work = AmgWork::default();
-        self.apply_with(r, z, &mut work);
+        with_csr(a, |m| self.apply_with(m, r, z, &mut work));
         Ok(())
     }
 
-    /// One V-cycle with caller-provided scratch (sizes are adjusted as needed).
-    pub(crate) fn apply_with(&self, r: &[f64], z: &mut [f64], work: &mut AmgWork) {
+    /// One V-cycle with caller-provided scratch (sizes are adjusted as needed); `a` is the
+    /// matrix the hierarchy was set up for.
+    pub(crate) fn apply_with(&self, a: &CsrRef<'_>, r: &[f64], z: &mut [f64], work: &mut AmgWork) {
         if self.levels.is_empty() {
             z.copy_from_slice(r);
             return;
@@ -614,12 +728,32 @@ impl Amg {
         for ((b, ri), s) in work.b[0].iter_mut().zip(r).zip(&self.row_scale) {
             *b = ri * s;
         }
-        self.cycle(0, work);
+        self.cycle(0, work, a);
         z.copy_from_slice(&work.x[0]);
     }
 
-    fn cycle(&self, l: usize, w: &mut AmgWork) {
+    fn cycle(&self, l: usize, w: &mut AmgWork, fine: &CsrRef<'_>) {
         let level = &self.levels[l];
+        if level.fine {
+            let a = Scaled {
+                a: fine,
+                scale: &self.row_scale,
+            };
+            self.cycle_on(l, level, &a, w, fine);
+        } else {
+            self.cycle_on(l, level, &level.a, w, fine);
+        }
+    }
+
+    /// The cycle from level `l` down, `a` the operator of that level.
+    fn cycle_on<M: Rows>(
+        &self,
+        l: usize,
+        level: &Level,
+        a: &M,
+        w: &mut AmgWork,
+        fine: &CsrRef<'_>,
+    ) {
         if l + 1 == self.levels.len() {
             let coarse = self
                 .coarse
@@ -642,12 +776,12 @@ impl Amg {
             });
         }
         for _ in 1..self.pre_sweeps.max(1) {
-            jacobi_sweep(level, &mut w.x[l], &w.b[l], &mut w.t[l]);
+            jacobi_sweep(level, a, &mut w.x[l], &w.b[l], &mut w.t[l]);
         }
         // Residual, restricted to the coarse level.
         {
             let (x, b, t) = (&w.x[l], &w.b[l], &mut w.t[l]);
-            level.a.mul_vec(x, t);
+            product(a, x, t, false);
             par_rows(t, |o, tc| {
                 for (k, ti) in tc.iter_mut().enumerate() {
                     *ti = b[o + k] - *ti;
@@ -659,13 +793,13 @@ impl Amg {
             level.r.mul_vec(&w.t[l], &mut hi[0]);
             let _ = lo;
         }
-        self.cycle(l + 1, w);
+        self.cycle(l + 1, w, fine);
         {
             let (lo, hi) = w.x.split_at_mut(l + 1);
             level.p.mul_vec_add(&hi[0], &mut lo[l]);
         }
         for _ in 0..self.post_sweeps {
-            jacobi_sweep(level, &mut w.x[l], &w.b[l], &mut w.t[l]);
+            jacobi_sweep(level, a, &mut w.x[l], &w.b[l], &mut w.t[l]);
         }
     }
 }
@@ -682,8 +816,8 @@ fn par_rows(v: &mut [f64], f: impl Fn(usize, &mut [f64]) + Sync) {
 }
 
 /// One damped Jacobi sweep `x += omega D^-1 (b - A x)`; `t` is scratch.
-fn jacobi_sweep(level: &Level, x: &mut [f64], b: &[f64], t: &mut [f64]) {
-    level.a.mul_vec(x, t);
+fn jacobi_sweep<M: Rows>(level: &Level, a: &M, x: &mut [f64], b: &[f64], t: &mut [f64]) {
+    product(a, x, t, false);
     par_rows(x, |o, xc| {
         for (k, xi) in xc.iter_mut().enumerate() {
             let i = o + k;
@@ -694,20 +828,20 @@ fn jacobi_sweep(level: &Level, x: &mut [f64], b: &[f64], t: &mut [f64]) {
 
 /// Inverse diagonal and an estimate of the spectral radius of `D^-1 A`: power iteration,
 /// capped by the Gershgorin bound.
-fn jacobi_data(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
+fn jacobi_data<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
     let (inv, bound) = inverse_diagonal(a, depth)?;
     let rho = power_estimate(a, &inv, bound);
     Ok((inv, rho))
 }
 
 /// `1 / a_ii` of every row and the Gershgorin bound on the spectral radius of `D^-1 A`.
-fn inverse_diagonal(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
+fn inverse_diagonal<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), SolveError> {
+    let n = a.nrows();
     let row = |i: usize| -> Result<(f64, f64), SolveError> {
-        let (cols, vals) = a.row(i);
         let mut d = 0.0;
         let mut found = false;
         let mut abs_sum = 0.0;
-        for (&c, &v) in cols.iter().zip(vals) {
+        for (c, v) in a.entries(i) {
             if c as usize == i {
                 d += v;
                 found = true;
@@ -727,16 +861,16 @@ fn inverse_diagonal(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError
         }
         Ok((di, abs_sum / d.abs()))
     };
-    let rows: Vec<Result<(f64, f64), SolveError>> = if a.nrows < PAR_ROWS {
-        (0..a.nrows).map(row).collect()
+    let rows: Vec<Result<(f64, f64), SolveError>> = if n < PAR_ROWS {
+        (0..n).map(row).collect()
     } else {
-        (0..a.nrows)
+        (0..n)
             .into_par_iter()
             .with_min_len(CHUNK_ROWS)
             .map(row)
             .collect()
     };
-    let mut inv = Vec::with_capacity(a.nrows);
+    let mut inv = Vec::with_capacity(n);
     let mut bound = 0.0f64;
     for r in rows {
         let (di, ratio) = r?;
@@ -750,8 +884,8 @@ fn inverse_diagonal(a: &Csr, depth: usize) -> Result<(Vec<f64>, f64), SolveError
 }
 
 /// Estimate of the spectral radius of `D^-1 A` by power iteration, at most `bound`.
-fn power_estimate(a: &Csr, inv_diag: &[f64], bound: f64) -> f64 {
-    let n = a.nrows;
+fn power_estimate<M: Rows>(a: &M, inv_diag: &[f64], bound: f64) -> f64 {
+    let n = a.nrows();
     if n == 0 {
         return bound;
     }
@@ -765,7 +899,7 @@ fn power_estimate(a: &Csr, inv_diag: &[f64], bound: f64) -> f64 {
         if nx == 0.0 {
             return bound;
         }
-        a.mul_vec(&x, &mut y);
+        product(a, &x, &mut y, false);
         par_rows(&mut y, |o, yc| {
             for (k, yi) in yc.iter_mut().enumerate() {
                 *yi *= inv_diag[o + k];
@@ -784,16 +918,15 @@ const POWER_SAFETY: f64 = 1.1;
 
 /// Greedy aggregation of the strength graph (module documentation); returns the aggregate of
 /// every unknown and the number of aggregates.
-fn aggregate(a: &Csr, theta: f64) -> (Vec<u32>, usize) {
-    let n = a.nrows;
+fn aggregate<M: Rows>(a: &M, theta: f64) -> (Vec<u32>, usize) {
+    let n = a.nrows();
     let diag = abs_diagonal(a);
     // Strong neighbours of every row, in storage order, with the connection's magnitude.
     let mut strong_ptr = Vec::with_capacity(n + 1);
     let mut strong: Vec<(u32, f64)> = Vec::new();
     strong_ptr.push(0);
     for i in 0..n {
-        let (cols, vals) = a.row(i);
-        for (&c, &v) in cols.iter().zip(vals) {
+        for (c, v) in a.entries(i) {
             let j = c as usize;
             if j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt() && v != 0.0 {
                 strong.push((c, v.abs()));
@@ -853,16 +986,15 @@ fn aggregate(a: &Csr, theta: f64) -> (Vec<u32>, usize) {
 /// `P = (I - omega D_F^-1 A_F) P0`, `P0` the piecewise-constant prolongator of `agg` and `A_F`
 /// the filtered matrix: the strong connections of `A` (threshold `theta`), the weak ones added
 /// to the diagonal so that the row sums, and with them the smoothing of the constant, are kept.
-fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usize) -> Csr {
+fn smoothed_prolongator<M: Rows>(a: &M, theta: f64, omega: f64, agg: &[u32], n_agg: usize) -> Csr {
     let diag = abs_diagonal(a);
-    build_rows(a.nrows, n_agg, |i, acc| {
-        let (cols, vals) = a.row(i);
+    build_rows(a.nrows(), n_agg, |i, acc| {
         let is_strong = |c: u32, v: f64| {
             let j = c as usize;
             j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt()
         };
         let mut d = 0.0;
-        for (&c, &v) in cols.iter().zip(vals) {
+        for (c, v) in a.entries(i) {
             if !is_strong(c, v) {
                 d += v;
             }
@@ -873,7 +1005,7 @@ fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usi
             0.0
         };
         acc.add(agg[i], 1.0 - s * d);
-        for (&c, &v) in cols.iter().zip(vals) {
+        for (c, v) in a.entries(i) {
             if is_strong(c, v) {
                 acc.add(agg[c as usize], -s * v);
             }
@@ -882,13 +1014,11 @@ fn smoothed_prolongator(a: &Csr, theta: f64, omega: f64, agg: &[u32], n_agg: usi
 }
 
 /// `|a_ii|` of every row (0 for a missing diagonal).
-fn abs_diagonal(a: &Csr) -> Vec<f64> {
-    (0..a.nrows)
+fn abs_diagonal<M: Rows>(a: &M) -> Vec<f64> {
+    (0..a.nrows())
         .map(|i| {
-            let (cols, vals) = a.row(i);
-            cols.iter()
-                .zip(vals)
-                .filter(|(&c, _)| c as usize == i)
+            a.entries(i)
+                .filter(|&(c, _)| c as usize == i)
                 .map(|(_, v)| v.abs())
                 .sum()
         })
@@ -896,12 +1026,11 @@ fn abs_diagonal(a: &Csr) -> Vec<f64> {
 }
 
 /// Dense LU of the coarsest operator.
-fn coarse_lu(a: &Csr, depth: usize) -> Result<CoarseLu, SolveError> {
-    let n = a.nrows;
+fn coarse_lu<M: Rows>(a: &M, depth: usize) -> Result<CoarseLu, SolveError> {
+    let n = a.nrows();
     let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
     for i in 0..n {
-        let (cols, vals) = a.row(i);
-        for (&c, &v) in cols.iter().zip(vals) {
+        for (c, v) in a.entries(i) {
             m[(i, c as usize)] += v;
         }
     }
@@ -912,19 +1041,6 @@ fn coarse_lu(a: &Csr, depth: usize) -> Result<CoarseLu, SolveError> {
         )));
     }
     Ok(CoarseLu(lu))
-}
-
-/// `D^-1 A` and `D^-1`: `a` with every row divided by its diagonal.
-fn row_scaled(a: &CsrRef<'_>) -> Result<(Csr, Vec<f64>), SolveError> {
-    let mut fine = Csr::from_ref(a);
-    let (inv, _) = inverse_diagonal(&fine, 0)?;
-    for (i, &s) in inv.iter().enumerate() {
-        let (b, e) = (fine.indptr[i], fine.indptr[i + 1]);
-        for v in &mut fine.values[b..e] {
-            *v *= s;
-        }
-    }
-    Ok((fine, inv))
 }
 
 /// What [`Amg::setup_keyed`] keeps of a hierarchy built for rows named `keys` with finest level

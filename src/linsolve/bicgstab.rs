@@ -299,12 +299,19 @@ impl BiCgStab {
         self.amg_builds
     }
 
-    fn precondition(&self, pc: Preconditioner, r: &[f64], z: &mut [f64], amg: &mut AmgWork) {
+    fn precondition(
+        &self,
+        a: &CsrRef<'_>,
+        pc: Preconditioner,
+        r: &[f64],
+        z: &mut [f64],
+        amg: &mut AmgWork,
+    ) {
         match pc {
             Preconditioner::None => copy(r, z),
             Preconditioner::Jacobi => self.jacobi.apply_unchecked(r, z),
             Preconditioner::Ilu0 => self.ilu.apply_unchecked(r, z),
-            Preconditioner::Amg => self.amg.apply_with(r, z, amg),
+            Preconditioner::Amg => self.amg.apply_with(a, r, z, amg),
         }
     }
 
@@ -373,7 +380,7 @@ impl BiCgStab {
                         }
                     });
                 }
-                self.precondition(pc, &w.p, &mut w.p_hat, &mut w.amg);
+                self.precondition(a, pc, &w.p, &mut w.p_hat, &mut w.amg);
                 a.mul_vec(&w.p_hat, &mut w.v);
                 let rv = dot(&w.r_hat, &w.v);
                 let v_norm = norm2(&w.v);
@@ -399,7 +406,7 @@ impl BiCgStab {
                     axpy(alpha, &w.p_hat, x);
                     break;
                 }
-                self.precondition(pc, &w.r, &mut w.s_hat, &mut w.amg);
+                self.precondition(a, pc, &w.r, &mut w.s_hat, &mut w.amg);
                 a.mul_vec(&w.s_hat, &mut w.t);
                 let tt = dot(&w.t, &w.t);
                 let ts = dot(&w.t, &w.r);
