@@ -55,7 +55,7 @@ pub fn detect(
             // grad C_i = sum_j V grad_i W_ij points into the fluid.
             let mut grad_c = Vector::zeros();
             for k in pairs.range(i) {
-                grad_c += pairs.gw(k);
+                grad_c += pairs.gw(i, k);
             }
             let norm = grad_c.norm();
             if !(norm > 0.0) {
@@ -65,8 +65,8 @@ pub fn detect(
             let t = perp(&n);
             let s2h = std::f64::consts::SQRT_2 * h;
             let occupied = pairs.range(i).any(|k| {
-                let r_ji = -pairs.rij[k];
-                let r = pairs.r(k);
+                let r_ji = -pairs.rij(i, k);
+                let r = pairs.r(i, k);
                 if r < s2h {
                     let a = n.dot(&r_ji);
                     a > 0.0 && t.dot(&r_ji).abs() + a < h

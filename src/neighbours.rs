@@ -106,23 +106,27 @@ const CHUNK_POINTS: usize = 256;
 
 /// Neighbour lists of a set of query points, in CSR layout, with the kernel data of each pair.
 ///
-/// For pair `k` of point `i`: `j[k]` the neighbour, `rij[k] = x_i - r_j`, `w[k] = W(|rij|)`;
-/// [`Pairs::r`] and [`Pairs::gw`] give `|rij|` and `grad_i W`, computed from `rij` and one
-/// stored factor, so a pair takes 36 bytes (4 + 16 + 8 + 8), or 28 without the kernel values
-/// ([`Pairs::build_gradients`], for the fluid particles' list, the largest of a step, whose
-/// kernel values only the kernel sums need: `W(r(k))` gives them bit for bit).
+/// For pair `k` of point `i`: `j[k]` the neighbour, `w[k] = W(|x_i - r_j|)`; [`Pairs::rij`],
+/// [`Pairs::r`] and [`Pairs::gw`] give `x_i - r_j`, its length and `grad_i W`, computed from the
+/// points and positions as they were when the list was built (kept in it) and one stored factor.
+/// A pair takes 20 bytes (4 + 8 + 8), or 12 without the kernel values ([`Pairs::build_gradients`],
+/// for the fluid particles' list, the largest of a step, whose kernel values only the kernel
+/// sums need: `W(r)` gives them bit for bit); the list adds 16 bytes per point and per particle
+/// for the copies of their positions.
 #[derive(Clone, Debug, Default)]
 pub struct Pairs {
     /// `offsets[i]..offsets[i + 1]` are the pairs of point `i`.
     pub offsets: Vec<usize>,
     /// Neighbour particle index.
     pub j: Vec<u32>,
-    /// `x_i - r_j`.
-    pub rij: Vec<Vector>,
     /// `W(|x_i - r_j|)`; empty for lists built by [`Pairs::build_gradients`].
     pub w: Vec<Real>,
     /// `grad_i W = rij * gw_factor` (zero for coincident points).
     gw_factor: Vec<Real>,
+    /// The query points `x_i` as built.
+    points: Vec<Vector>,
+    /// The particle positions `r_j` as built.
+    positions: Vec<Vector>,
 }
 
 impl Pairs {
@@ -142,16 +146,24 @@ impl Pairs {
         self.offsets[i]..self.offsets[i + 1]
     }
 
-    /// `|x_i - r_j|` of pair `k`.
+    /// `x_i - r_j` of pair `k` of point `i` (`k` in [`Pairs::range`]`(i)`).
     #[inline]
-    pub fn r(&self, k: usize) -> Real {
-        self.rij[k].norm_squared().sqrt()
+    pub fn rij(&self, i: usize, k: usize) -> Vector {
+        debug_assert!(self.range(i).contains(&k));
+        self.points[i] - self.positions[self.j[k] as usize]
     }
 
-    /// Gradient of `W` with respect to `x_i` of pair `k`: [`Kernel::grad`] bit for bit.
+    /// `|x_i - r_j|` of pair `k` of point `i`.
     #[inline]
-    pub fn gw(&self, k: usize) -> Vector {
-        self.rij[k] * self.gw_factor[k]
+    pub fn r(&self, i: usize, k: usize) -> Real {
+        self.rij(i, k).norm_squared().sqrt()
+    }
+
+    /// Gradient of `W` with respect to `x_i` of pair `k` of point `i`: [`Kernel::grad`] bit for
+    /// bit.
+    #[inline]
+    pub fn gw(&self, i: usize, k: usize) -> Vector {
+        self.rij(i, k) * self.gw_factor[k]
     }
 
     /// Builds the lists of `points` against the particles at `positions` held in `grid`.
@@ -170,7 +182,7 @@ impl Pairs {
     }
 
     /// As [`Pairs::build`] without the kernel values: [`Pairs::w`] is left empty, which saves
-    /// 8 of a pair's 36 bytes.
+    /// 8 of a pair's 20 bytes.
     pub fn build_gradients<K: Kernel>(
         points: &[Vector],
         positions: &[Vector],
@@ -232,34 +244,34 @@ impl Pairs {
         let mut out = Pairs {
             offsets,
             j: Vec::with_capacity(total),
-            rij: vec![Vector::zeros(); total],
             w: vec![0.0; if with_w { total } else { 0 }],
             gw_factor: vec![0.0; total],
+            points: points.to_vec(),
+            positions: positions.to_vec(),
         };
         for (_, js) in &lists {
             out.j.extend_from_slice(js);
         }
         let mut parts = Vec::with_capacity(lists.len());
-        let (mut rij, mut w, mut gf) = (&mut out.rij[..], &mut out.w[..], &mut out.gw_factor[..]);
+        let (mut w, mut gf) = (&mut out.w[..], &mut out.gw_factor[..]);
         for (c, (_, js)) in lists.iter().enumerate() {
             let n = js.len();
-            let (a, rest_rij) = rij.split_at_mut(n);
             let (b, rest_w) = w.split_at_mut(if with_w { n } else { 0 });
             let (d, rest_gf) = gf.split_at_mut(n);
-            (rij, w, gf) = (rest_rij, rest_w, rest_gf);
-            parts.push((c, js, a, b, d));
+            (w, gf) = (rest_w, rest_gf);
+            parts.push((c, js, b, d));
         }
         let offsets = &out.offsets;
-        parts.into_par_iter().for_each(|(c, js, rij, w, gf)| {
+        parts.into_par_iter().for_each(|(c, js, w, gf)| {
             let base = c * CHUNK_POINTS;
             let first = offsets[base];
             let end = (base + CHUNK_POINTS).min(points.len());
             for i in base..end {
                 let x = points[i];
                 for k in offsets[i] - first..offsets[i + 1] - first {
+                    // The same difference as `Pairs::rij` forms from the kept copies.
                     let d = x - positions[js[k] as usize];
                     let r = d.norm_squared().sqrt();
-                    rij[k] = d;
                     if with_w {
                         w[k] = kernel.w(r);
                     }

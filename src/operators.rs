@@ -17,7 +17,14 @@ pub fn kernel_sums<K: Kernel>(pairs: &Pairs, kernel: &K, volume: Real) -> Vec<Re
     let w0 = kernel.w(0.0);
     (0..pairs.len())
         .into_par_iter()
-        .map(|i| volume * (w0 + pairs.range(i).map(|k| kernel.w(pairs.r(k))).sum::<Real>()))
+        .map(|i| {
+            volume
+                * (w0
+                    + pairs
+                        .range(i)
+                        .map(|k| kernel.w(pairs.r(i, k)))
+                        .sum::<Real>())
+        })
         .collect()
 }
 
@@ -29,7 +36,7 @@ pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
             -volume
                 * pairs
                     .range(i)
-                    .map(|k| pairs.rij[k].dot(&pairs.gw(k)))
+                    .map(|k| pairs.rij(i, k).dot(&pairs.gw(i, k)))
                     .sum::<Real>()
         })
         .collect()
@@ -54,7 +61,7 @@ pub fn correction_matrices(
         .map(|i| {
             let mut a = Matrix::zeros();
             for k in pairs.range(i) {
-                a -= pairs.rij[k] * pairs.gw(k).transpose() * volume;
+                a -= pairs.rij(i, k) * pairs.gw(i, k).transpose() * volume;
             }
             correction_from_moment(&a, min_eigenvalue, eigenvalue_floor)
         })
@@ -134,7 +141,7 @@ pub fn gradient_scalar(
 ) -> Vector {
     let mut g = Vector::zeros();
     for k in pairs.range(i) {
-        g += pairs.gw(k) * (f[pairs.j[k] as usize] - fi);
+        g += pairs.gw(i, k) * (f[pairs.j[k] as usize] - fi);
     }
     l * g * volume
 }
@@ -151,7 +158,7 @@ pub fn divergence(
 ) -> Real {
     let mut d = 0.0;
     for k in pairs.range(i) {
-        d += (v[pairs.j[k] as usize] - vi).dot(&(l * pairs.gw(k)));
+        d += (v[pairs.j[k] as usize] - vi).dot(&(l * pairs.gw(i, k)));
     }
     d * volume
 }
@@ -169,7 +176,7 @@ pub fn gradient_vector(
 ) -> Matrix {
     let mut g = Matrix::zeros();
     for k in pairs.range(i) {
-        g += (v[pairs.j[k] as usize] - vi) * (l * pairs.gw(k)).transpose();
+        g += (v[pairs.j[k] as usize] - vi) * (l * pairs.gw(i, k)).transpose();
     }
     g * volume
 }
@@ -187,7 +194,8 @@ pub fn laplacian_vector(
 ) -> Vector {
     let mut s = Vector::zeros();
     for k in pairs.range(i) {
-        let f = pairs.rij[k].dot(&pairs.gw(k)) / (pairs.r(k) * pairs.r(k) + eta2);
+        let r = pairs.r(i, k);
+        let f = pairs.rij(i, k).dot(&pairs.gw(i, k)) / (r * r + eta2);
         s += (vi - v[pairs.j[k] as usize]) * f;
     }
     s * (2.0 * volume)
@@ -205,7 +213,8 @@ pub fn laplacian_scalar(
 ) -> Real {
     let mut s = 0.0;
     for k in pairs.range(i) {
-        let c = pairs.rij[k].dot(&pairs.gw(k)) / (pairs.r(k) * pairs.r(k) + eta2);
+        let r = pairs.r(i, k);
+        let c = pairs.rij(i, k).dot(&pairs.gw(i, k)) / (r * r + eta2);
         s += (fi - f[pairs.j[k] as usize]) * c;
     }
     s * 2.0 * volume

@@ -270,8 +270,9 @@ fn fluid_row(
     let mut diag = 0.0;
     for k in f.pairs.range(i) {
         let j = f.pairs.j[k] as usize;
-        let g = l * f.pairs.gw(k);
-        let a = -2.0 * f.volume * f.pairs.rij[k].dot(&g) / (f.pairs.r(k) * f.pairs.r(k) + f.eta2);
+        let g = l * f.pairs.gw(i, k);
+        let r = f.pairs.r(i, k);
+        let a = -2.0 * f.volume * f.pairs.rij(i, k).dot(&g) / (r * r + f.eta2);
         diag += a;
         if row_of[j] != NO_ROW {
             entries.push((row_of[j], -a));

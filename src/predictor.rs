@@ -73,7 +73,8 @@ pub fn predict_variable(
             for k in pairs.range(i) {
                 let j = pairs.j[k] as usize;
                 let nu_tj = if j < nf { nu_t[j] } else { nu_t[i] };
-                let f = pairs.rij[k].dot(&pairs.gw(k)) / (pairs.r(k) * pairs.r(k) + eta2);
+                let r = pairs.r(i, k);
+                let f = pairs.rij(i, k).dot(&pairs.gw(i, k)) / (r * r + eta2);
                 s += (v[i] - v[j]) * (f * (nu + 0.5 * (nu_t[i] + nu_tj)));
             }
             v[i] + (s * (2.0 * volume) + gravity) * dt

@@ -712,7 +712,7 @@ impl Solver {
                 pairs
                     .range(i)
                     .filter(|&k| (pairs.j[k] as usize) < nf && free_surface[pairs.j[k] as usize])
-                    .map(|k| pairs.r(k))
+                    .map(|k| pairs.r(i, k))
                     .fold(Real::INFINITY, Real::min)
             })
             .collect();

@@ -257,9 +257,10 @@ pub fn advance(inp: &Inputs, k: &[Real], eps: &[Real]) -> Update {
                     }
                     nu_t[i]
                 };
-                let r2 = pairs.r(p) * pairs.r(p);
-                let c =
-                    (-2.0 * inp.volume * pairs.rij[p].dot(&pairs.gw(p)) / (r2 + inp.eta2)).max(0.0);
+                let r2 = pairs.r(i, p) * pairs.r(i, p);
+                let c = (-2.0 * inp.volume * pairs.rij(i, p).dot(&pairs.gw(i, p))
+                    / (r2 + inp.eta2))
+                    .max(0.0);
                 let mean = 0.5 * (nu_t[i] + nu_tj);
                 let ak = c * (inp.nu + mean / SIGMA_K);
                 let ae = c * (inp.nu + mean / SIGMA_EPS);

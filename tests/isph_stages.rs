@@ -493,10 +493,10 @@ fn neighbour_lists_match_a_brute_force_search() {
         for p in pairs.range(i) {
             let d = x - positions[pairs.j[p] as usize];
             let r = d.norm();
-            assert_eq!(pairs.rij[p], d);
-            assert_eq!(pairs.r(p).to_bits(), r.to_bits());
+            assert_eq!(pairs.rij(i, p), d);
+            assert_eq!(pairs.r(i, p).to_bits(), r.to_bits());
             assert_eq!(pairs.w[p].to_bits(), k.w(r).to_bits());
-            let (g, want) = (pairs.gw(p), k.grad(&d, r));
+            let (g, want) = (pairs.gw(i, p), k.grad(&d, r));
             assert!(g.x.to_bits() == want.x.to_bits() && g.y.to_bits() == want.y.to_bits());
             if r == 0.0 {
                 assert_eq!(g, Vector::zeros());
@@ -511,9 +511,13 @@ fn neighbour_lists_match_a_brute_force_search() {
     let three = build(3);
     assert_eq!(three.offsets, pairs.offsets);
     assert_eq!(three.j, pairs.j);
-    assert_eq!(three.rij, pairs.rij);
     assert_eq!(three.w, pairs.w);
-    assert!((0..pairs.j.len()).all(|p| three.gw(p) == pairs.gw(p)));
+    for i in 0..points.len() {
+        for p in pairs.range(i) {
+            assert_eq!(three.rij(i, p), pairs.rij(i, p));
+            assert_eq!(three.gw(i, p), pairs.gw(i, p));
+        }
+    }
     // The list without kernel values: the same neighbours, distances and gradients, no `w`,
     // and kernel sums from the distances equal to those summed from the stored values.
     let lean = Pairs::build_gradients(&points, &positions, &grid, &k, accept);
@@ -521,8 +525,23 @@ fn neighbour_lists_match_a_brute_force_search() {
     assert!(lean.w.is_empty());
     assert_eq!(lean.offsets, pairs.offsets);
     assert_eq!(lean.j, pairs.j);
-    assert_eq!(lean.rij, pairs.rij);
-    assert!((0..pairs.j.len()).all(|p| lean.gw(p) == pairs.gw(p)));
+    for i in 0..points.len() {
+        for p in pairs.range(i) {
+            assert_eq!(lean.rij(i, p), pairs.rij(i, p));
+            assert_eq!(lean.gw(i, p), pairs.gw(i, p));
+        }
+    }
+    // The list keeps the positions it was built from: moving the particles afterwards (the
+    // corrector does, before the shifting reads the list) leaves its pairs as they were.
+    let mut moved = positions.clone();
+    let kept = Pairs::build(&points, &moved, &grid, &k, accept);
+    moved
+        .iter_mut()
+        .for_each(|x| *x += Vector::new(1e-3, -2e-3));
+    for p in pairs.range(0) {
+        assert_eq!(kept.rij(0, p), pairs.rij(0, p));
+    }
+    drop(moved);
     let volume = DX * DX;
     let sums = operators::kernel_sums(&lean, &k, volume);
     for (i, c) in sums.iter().enumerate() {
