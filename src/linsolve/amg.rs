@@ -280,6 +280,10 @@ fn build_rows(
             }
             lens.push(acc.indices.len() - start);
         }
+        // Without the capacity beyond the entries (16 a row was reserved), which would
+        // otherwise be held until the blocks are copied into the matrix.
+        acc.indices.shrink_to_fit();
+        acc.values.shrink_to_fit();
         (lens, acc.indices, acc.values)
     };
     let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = if nrows < PAR_ROWS {
