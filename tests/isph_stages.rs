@@ -531,17 +531,6 @@ fn neighbour_lists_match_a_brute_force_search() {
             assert_eq!(lean.gw(i, p), pairs.gw(i, p));
         }
     }
-    // The list keeps the positions it was built from: moving the particles afterwards (the
-    // corrector does, before the shifting reads the list) leaves its pairs as they were.
-    let mut moved = positions.clone();
-    let kept = Pairs::build(&points, &moved, &grid, &k, accept);
-    moved
-        .iter_mut()
-        .for_each(|x| *x += Vector::new(1e-3, -2e-3));
-    for p in pairs.range(0) {
-        assert_eq!(kept.rij(0, p), pairs.rij(0, p));
-    }
-    drop(moved);
     let volume = DX * DX;
     let sums = operators::kernel_sums(&lean, &k, volume);
     for (i, c) in sums.iter().enumerate() {

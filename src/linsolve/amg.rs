@@ -95,10 +95,6 @@ impl Csr {
         (&self.indices[s..e], &self.values[s..e])
     }
 
-    fn nnz(&self) -> usize {
-        self.values.len()
-    }
-
     /// `y = A x`.
     fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         self.product(x, y, false);
@@ -152,6 +148,8 @@ impl Csr {
 trait Rows: Sync {
     fn nrows(&self) -> usize;
     fn ncols(&self) -> usize;
+    /// Stored entries.
+    fn nnz(&self) -> usize;
     /// Entries `(column, value)` of row `i`, in storage order.
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_;
 }
@@ -162,6 +160,9 @@ impl Rows for Csr {
     }
     fn ncols(&self) -> usize {
         self.ncols
+    }
+    fn nnz(&self) -> usize {
+        self.values.len()
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -176,6 +177,9 @@ impl Rows for CsrRef<'_> {
     }
     fn ncols(&self) -> usize {
         self.ncols
+    }
+    fn nnz(&self) -> usize {
+        self.indices.len()
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -197,6 +201,9 @@ impl Rows for Scaled<'_, '_> {
     }
     fn ncols(&self) -> usize {
         self.a.ncols
+    }
+    fn nnz(&self) -> usize {
+        self.a.indices.len()
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -615,7 +622,7 @@ impl Amg {
             ncols: a.ncols(),
             ..Csr::default()
         };
-        let nnz = (0..n).map(|i| a.entries(i).count()).sum();
+        let nnz = a.nnz();
         let coarsest = n <= self.coarse_size || depth + 1 >= MAX_LEVELS;
         let aggregates = if coarsest {
             None
