@@ -228,7 +228,9 @@ fn product<M: Rows>(a: &M, x: &[f64], y: &mut [f64], add: bool) {
 }
 
 /// `A B` by Gustavson's row-by-row algorithm; the columns of a row come in the order they are
-/// first reached, and each entry is summed in a fixed order.
+/// first reached, and each entry is summed in a fixed order. (The set-up forms its products
+/// with [`galerkin`]; this is the reference the tests compare it with.)
+#[cfg(test)]
 fn matmul<M: Rows>(a: &M, b: &Csr) -> Csr {
     build_rows(a.nrows(), b.ncols, |i, acc| {
         for (k, aik) in a.entries(i) {
@@ -271,29 +273,24 @@ fn build_rows(
     ncols: usize,
     row: impl Fn(usize, &mut RowAccumulator<'_>) + Sync,
 ) -> Csr {
+    build_blocks(nrows, ncols, |_, _, _| (), |i, _, acc| row(i, acc))
+}
+
+/// [`build_rows`] with data made for each block of rows: `prepare(first, last, marker)` makes
+/// it before the block's rows `first..last` are built (`marker`, of `ncols` entries all
+/// `usize::MAX`, is free for its use if it leaves it so), and `row(i, data, acc)` reads it.
+fn build_blocks<D>(
+    nrows: usize,
+    ncols: usize,
+    prepare: impl Fn(usize, usize, &mut [usize]) -> D + Sync,
+    row: impl Fn(usize, &D, &mut RowAccumulator<'_>) + Sync,
+) -> Csr {
     let block = |first: usize, last: usize, marker: &mut Vec<usize>| {
         marker.resize(ncols, usize::MAX);
-        let mut lens = Vec::with_capacity(last - first);
-        let mut acc = RowAccumulator {
-            marker: marker.as_mut_slice(),
-            indices: Vec::with_capacity(16 * (last - first)),
-            values: Vec::with_capacity(16 * (last - first)),
-        };
-        for i in first..last {
-            let start = acc.indices.len();
-            row(i, &mut acc);
-            for &j in &acc.indices[start..] {
-                acc.marker[j as usize] = usize::MAX;
-            }
-            lens.push(acc.indices.len() - start);
-        }
-        // Without the capacity beyond the entries (16 a row was reserved), which would
-        // otherwise be held until the blocks are copied into the matrix.
-        acc.indices.shrink_to_fit();
-        acc.values.shrink_to_fit();
-        (lens, acc.indices, acc.values)
+        let data = prepare(first, last, marker);
+        sum_rows(first..last, marker, |i, acc| row(i, &data, acc))
     };
-    let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = if nrows < PAR_ROWS {
+    let blocks: Vec<RowBlock> = if nrows < PAR_ROWS {
         let mut marker = Vec::new();
         vec![block(0, nrows, &mut marker)]
     } else {
@@ -305,7 +302,7 @@ fn build_rows(
             })
             .collect()
     };
-    let nnz: usize = blocks.iter().map(|b| b.1.len()).sum();
+    let nnz: usize = blocks.iter().map(|b| b.indices.len()).sum();
     let mut out = Csr {
         nrows,
         ncols,
@@ -314,15 +311,108 @@ fn build_rows(
         values: Vec::with_capacity(nnz),
     };
     out.indptr.push(0);
-    for (lens, idx, val) in blocks {
-        for l in lens {
+    for b in blocks {
+        for l in b.lens {
             let last = *out.indptr.last().unwrap_or(&0);
             out.indptr.push(last + l);
         }
-        out.indices.extend_from_slice(&idx);
-        out.values.extend_from_slice(&val);
+        out.indices.extend_from_slice(&b.indices);
+        out.values.extend_from_slice(&b.values);
     }
     out
+}
+
+/// Rows summed by [`sum_rows`]: the entry count of each row and their columns and values, row
+/// after row.
+struct RowBlock {
+    lens: Vec<usize>,
+    indices: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl RowBlock {
+    /// Start of each row in `indices` and `values` (`lens.len() + 1` offsets).
+    fn offsets(&self) -> Vec<usize> {
+        let mut offsets = Vec::with_capacity(self.lens.len() + 1);
+        offsets.push(0);
+        for &l in &self.lens {
+            offsets.push(offsets[offsets.len() - 1] + l);
+        }
+        offsets
+    }
+}
+
+/// Sums the rows `rows` (in that order) with `row(i, acc)`; `marker` has an entry per column,
+/// all `usize::MAX`, and is left so.
+fn sum_rows(
+    rows: impl ExactSizeIterator<Item = usize>,
+    marker: &mut [usize],
+    row: impl Fn(usize, &mut RowAccumulator<'_>),
+) -> RowBlock {
+    let n = rows.len();
+    let mut lens = Vec::with_capacity(n);
+    let mut acc = RowAccumulator {
+        marker,
+        indices: Vec::with_capacity(16 * n),
+        values: Vec::with_capacity(16 * n),
+    };
+    for i in rows {
+        let start = acc.indices.len();
+        row(i, &mut acc);
+        for &j in &acc.indices[start..] {
+            acc.marker[j as usize] = usize::MAX;
+        }
+        lens.push(acc.indices.len() - start);
+    }
+    // Without the capacity beyond the entries (16 a row was reserved), which would otherwise be
+    // held until the blocks are copied into the matrix.
+    acc.indices.shrink_to_fit();
+    acc.values.shrink_to_fit();
+    RowBlock {
+        lens,
+        indices: acc.indices,
+        values: acc.values,
+    }
+}
+
+/// The Galerkin product `R A P` (`R = P^T`), the same sums in the same order as
+/// `matmul(r, &matmul(a, p))`, without holding `A P`: each block of coarse rows makes the rows
+/// of `A P` it reads (the fine rows of its restriction rows), so only the blocks being built
+/// hold any. Rows of `A P` read by two blocks are made by both.
+fn galerkin<M: Rows>(r: &Csr, a: &M, p: &Csr) -> Csr {
+    let ap_row = |i: usize, acc: &mut RowAccumulator<'_>| {
+        for (k, aik) in a.entries(i) {
+            let (pc, pv) = p.row(k as usize);
+            for (&j, &pkj) in pc.iter().zip(pv) {
+                acc.add(j, aik * pkj);
+            }
+        }
+    };
+    build_blocks(
+        r.nrows,
+        p.ncols,
+        |first, last, marker| {
+            let mut fine: Vec<u32> = r.indices[r.indptr[first]..r.indptr[last]].to_vec();
+            fine.sort_unstable();
+            fine.dedup();
+            let ap = sum_rows(fine.iter().map(|&i| i as usize), marker, ap_row);
+            let offsets = ap.offsets();
+            (fine, offsets, ap)
+        },
+        |c, (fine, offsets, ap), acc| {
+            let (rc, rv) = r.row(c);
+            for (&i, &rci) in rc.iter().zip(rv) {
+                // `fine` holds every column of this block's rows of `R`.
+                let Ok(k) = fine.binary_search(&i) else {
+                    continue;
+                };
+                let (s, e) = (offsets[k], offsets[k + 1]);
+                for (&j, &v) in ap.indices[s..e].iter().zip(&ap.values[s..e]) {
+                    acc.add(j, rci * v);
+                }
+            }
+        },
+    )
 }
 
 /// One level of the hierarchy.
@@ -649,7 +739,7 @@ impl Amg {
         };
         let p = smoothed_prolongator(a, self.strength_threshold, omega, &agg, n_agg);
         let r = p.transpose();
-        let coarse = matmul(&r, &matmul(a, &p));
+        let coarse = galerkin(&r, a, &p);
         self.levels.push(Level {
             a: shape,
             fine,
@@ -1076,4 +1166,66 @@ fn freeze(keys: &[u32], fine: &Level) -> Option<Frozen> {
         first_iterations: None,
         extra_iterations: 0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 9-point `-Δ` (all eight neighbours, weights 1 and 1/2) on an `m x m` grid whose
+    /// nodes are numbered in the order `perm` gives them, Dirichlet all round; off-diagonal
+    /// weights vary with the nodes so that no two rows are alike.
+    fn grid(m: usize, perm: &[usize]) -> Csr {
+        let n = m * m;
+        let mut row_of = vec![0; n];
+        for (row, &node) in perm.iter().enumerate() {
+            row_of[node] = row;
+        }
+        build_rows(n, n, |row, acc| {
+            let node = perm[row];
+            let (i, j) = ((node / m) as isize, (node % m) as isize);
+            let mut diag = 0.0;
+            for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+                let (ii, jj) = (i + di, j + dj);
+                if (di, dj) == (0, 0) || ii < 0 || jj < 0 || ii >= m as isize || jj >= m as isize {
+                    continue;
+                }
+                let other = (ii as usize) * m + jj as usize;
+                let w = if di == 0 || dj == 0 { 1.0 } else { 0.5 };
+                let w = w * (1.0 + 0.1 * ((node + other) as f64).sin());
+                diag += w;
+                acc.add(row_of[other] as u32, -w);
+            }
+            acc.add(row as u32, diag + 0.5);
+        })
+    }
+
+    /// `galerkin` against the two products it replaces: the same entries, bit for bit, in the
+    /// same order, on a system large enough for its coarse rows to be built in parallel blocks.
+    /// With the nodes shuffled a block's restriction rows read fine rows all over the matrix,
+    /// the case where blocks share the most rows of `A P`.
+    #[test]
+    fn galerkin_is_the_two_products() {
+        let m = 230;
+        let n = m * m;
+        let in_order: Vec<usize> = (0..n).collect();
+        // A fixed shuffle: multiplication by a unit coprime with n.
+        let shuffled: Vec<usize> = (0..n).map(|k| (k * 7919 + 13) % n).collect();
+        for perm in [&in_order, &shuffled] {
+            let a = grid(m, perm);
+            let (agg, n_agg) = aggregate(&a, 0.08);
+            assert!(
+                n_agg >= PAR_ROWS,
+                "{n_agg} coarse rows: not built in blocks"
+            );
+            let p = smoothed_prolongator(&a, 0.08, 0.6, &agg, n_agg);
+            let r = p.transpose();
+            let fused = galerkin(&r, &a, &p);
+            let reference = matmul(&r, &matmul(&a, &p));
+            assert_eq!(fused.indptr, reference.indptr);
+            assert_eq!(fused.indices, reference.indices);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fused.values), bits(&reference.values));
+        }
+    }
 }
