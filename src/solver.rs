@@ -774,7 +774,7 @@ impl Solver {
         times.neighbours += lap.split();
 
         // 1-3. Neighbours, wall activity (C_van), kernel correction, free surface.
-        let snap = self.snapshot(particles, boundary, times);
+        let mut snap = self.snapshot(particles, boundary, times);
         lap.split();
         let pairs = &snap.pairs;
         particles.free_surface = snap.free_surface.clone();
@@ -951,38 +951,53 @@ impl Solver {
         // The first pass assembles the system; each later one drops the rows and columns of the
         // particles the pass before found in tension from it (`PpeSystem::pin_to_zero`, the
         // system an assembly with them on the free surface gives, bit for bit).
+        let first = ppe::assemble(
+            nf,
+            &ppe::FluidRowInputs {
+                pairs,
+                correction: &snap.correction,
+                free_surface: &particles.free_surface,
+                div_v: &div_v,
+                volume_error: &volume_error,
+                gamma: prm.volume_relaxation,
+                volume,
+                eta2,
+            },
+            &ppe::DummyRowInputs {
+                boundary,
+                pairs: &mirror_pairs,
+                weights: &weights,
+                edge_velocity: &v_edge,
+            },
+            prm.rho,
+            dt,
+        )
+        .map_err(|reason| StepError::Assembly { time, reason })?;
+        // What only the predictor, the wall velocities and the assembly read goes before the
+        // solve, the step's peak of memory (the system, its preconditioner and the Krylov
+        // vectors): the mirror and edge lists with their copies of the positions, the velocity
+        // fields v^n and v* with their dummy and mirror values, the source terms, the cell grid.
+        drop((
+            mirror_pairs,
+            edge_pairs,
+            weights,
+            v_edge,
+            div_v,
+            volume_error,
+        ));
+        drop((v_mirror, v_n, v_star, v_star_mirror, v_old));
+        drop((
+            std::mem::take(&mut snap.grid),
+            std::mem::take(&mut snap.kernel_sum),
+            std::mem::take(&mut snap.wall_distance),
+        ));
+        times.assembly += lap.split();
+        let mut system = first;
         let mut warm = particles.pressure.clone();
         let mut iterations = 0;
         let mut pass = 0;
         let mut cavitated_now = vec![false; particles.len()];
-        let mut previous: Option<ppe::PpeSystem> = None;
         let (system, x, info) = loop {
-            let system = match previous.take() {
-                Some(before) => before.pin_to_zero(&cavitated_now),
-                None => ppe::assemble(
-                    nf,
-                    &ppe::FluidRowInputs {
-                        pairs,
-                        correction: &snap.correction,
-                        free_surface: &particles.free_surface,
-                        div_v: &div_v,
-                        volume_error: &volume_error,
-                        gamma: prm.volume_relaxation,
-                        volume,
-                        eta2,
-                    },
-                    &ppe::DummyRowInputs {
-                        boundary,
-                        pairs: &mirror_pairs,
-                        weights: &weights,
-                        edge_velocity: &v_edge,
-                    },
-                    prm.rho,
-                    dt,
-                )
-                .map_err(|reason| StepError::Assembly { time, reason })?,
-            };
-            times.assembly += lap.split();
             let mut x: Vec<Real> = system
                 .particle_of
                 .iter()
@@ -1015,7 +1030,8 @@ impl Solver {
             if cavitated == 0 {
                 break (system, x, info);
             }
-            previous = Some(system);
+            system = system.pin_to_zero(&cavitated_now);
+            times.assembly += lap.split();
         };
         let info = crate::linsolve::SolveInfo {
             iterations,
