@@ -312,34 +312,20 @@ fn build_blocks<D>(
     };
     out.indptr.push(0);
     for b in blocks {
-        for l in b.lens {
-            let last = *out.indptr.last().unwrap_or(&0);
-            out.indptr.push(last + l);
-        }
+        let base = out.indices.len();
+        out.indptr.extend(b.offsets[1..].iter().map(|&o| base + o));
         out.indices.extend_from_slice(&b.indices);
         out.values.extend_from_slice(&b.values);
     }
     out
 }
 
-/// Rows summed by [`sum_rows`]: the entry count of each row and their columns and values, row
-/// after row.
+/// Rows summed by [`sum_rows`]: their columns and values, row after row, and where each row
+/// starts in them (one offset more than rows, the first 0).
 struct RowBlock {
-    lens: Vec<usize>,
+    offsets: Vec<usize>,
     indices: Vec<u32>,
     values: Vec<f64>,
-}
-
-impl RowBlock {
-    /// Start of each row in `indices` and `values` (`lens.len() + 1` offsets).
-    fn offsets(&self) -> Vec<usize> {
-        let mut offsets = Vec::with_capacity(self.lens.len() + 1);
-        offsets.push(0);
-        for &l in &self.lens {
-            offsets.push(offsets[offsets.len() - 1] + l);
-        }
-        offsets
-    }
 }
 
 /// Sums the rows `rows` (in that order) with `row(i, acc)`; `marker` has an entry per column,
@@ -350,7 +336,8 @@ fn sum_rows(
     row: impl Fn(usize, &mut RowAccumulator<'_>),
 ) -> RowBlock {
     let n = rows.len();
-    let mut lens = Vec::with_capacity(n);
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
     let mut acc = RowAccumulator {
         marker,
         indices: Vec::with_capacity(16 * n),
@@ -362,14 +349,14 @@ fn sum_rows(
         for &j in &acc.indices[start..] {
             acc.marker[j as usize] = usize::MAX;
         }
-        lens.push(acc.indices.len() - start);
+        offsets.push(acc.indices.len());
     }
     // Without the capacity beyond the entries (16 a row was reserved), which would otherwise be
     // held until the blocks are copied into the matrix.
     acc.indices.shrink_to_fit();
     acc.values.shrink_to_fit();
     RowBlock {
-        lens,
+        offsets,
         indices: acc.indices,
         values: acc.values,
     }
@@ -396,17 +383,16 @@ fn galerkin<M: Rows>(r: &Csr, a: &M, p: &Csr) -> Csr {
             fine.sort_unstable();
             fine.dedup();
             let ap = sum_rows(fine.iter().map(|&i| i as usize), marker, ap_row);
-            let offsets = ap.offsets();
-            (fine, offsets, ap)
+            (fine, ap)
         },
-        |c, (fine, offsets, ap), acc| {
+        |c, (fine, ap), acc| {
             let (rc, rv) = r.row(c);
             for (&i, &rci) in rc.iter().zip(rv) {
                 // `fine` holds every column of this block's rows of `R`.
                 let Ok(k) = fine.binary_search(&i) else {
                     continue;
                 };
-                let (s, e) = (offsets[k], offsets[k + 1]);
+                let (s, e) = (ap.offsets[k], ap.offsets[k + 1]);
                 for (&j, &v) in ap.indices[s..e].iter().zip(&ap.values[s..e]) {
                     acc.add(j, rci * v);
                 }
