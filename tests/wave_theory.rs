@@ -3,7 +3,9 @@
 //! Goda's and Sainflou's wall pressures against hand arithmetic.
 
 use mdbc_isph::validation::wave_train::PERIODIC_HARMONICS;
-use mdbc_isph::waves::analysis::{goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing};
+use mdbc_isph::waves::analysis::{
+    fitted_period, goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing,
+};
 use mdbc_isph::waves::loads::{
     goda, goda_at_sensors, sainflou, sainflou_at_sensors, Breakwater, DIDIER_SENSOR_HEIGHTS,
 };
@@ -414,6 +416,44 @@ fn zero_crossing_recovers_height_and_period() {
     assert!(zero_up_crossing(&t[..50], &clean[..50]).is_err());
     assert!(zero_up_crossing(&t, &clean[..10]).is_err());
     assert!(zero_up_crossing(&[0.0, 0.0], &[1.0, -1.0]).is_err());
+}
+
+/// The fitted period of a short record such as the coarse wave-train test's: a wave of
+/// H = 0.1 m and T = 1.5688 s with a second harmonic, sampled every 5 ms for 4.4 s (2.8 periods),
+/// the search started from a guess 5 % off. Noise-free the record is exactly a two-harmonic wave,
+/// whose fit leaves no residual at the true period only: the search finds it within 1e-6.
+/// With uniform noise of +-12.5 mm (half of dx = 25 mm, a surface particle's roughness;
+/// standard deviation 7.2 mm) the Cramer-Rao bound on a sinusoid's frequency from N = 880
+/// samples over T_r = 4.4 s, sqrt(12 sigma^2 / (A^2 N T_r^2)), is 3.8e-3 rad/s, 1e-3 of omega:
+/// 0.5 % is five of those. The zero up-crossing period of the same record rests on two
+/// crossings, each moved by noise / slope = 12.5 mm / (omega A = 0.2 m/s), about 60 ms.
+#[test]
+fn fitted_period_of_a_short_noisy_record() {
+    let (h, period, dt) = (0.1, 1.5688, 0.005);
+    let t: Vec<f64> = times(dt, 880).iter().map(|ti| ti + 3.6).collect();
+    let omega = 2.0 * PI / period;
+    let wave = |ti: f64| {
+        let ph = omega * ti + 0.7;
+        0.5 * h * ph.cos() + 0.008 * (2.0 * ph).cos()
+    };
+    let clean: Vec<f64> = t.iter().map(|&ti| wave(ti)).collect();
+    for guess in [0.95 * period, 1.05 * period] {
+        let p = fitted_period(&t, &clean, guess, 0.1, 2).unwrap();
+        close(p / period, 1.0, 1e-6, "clean fitted period");
+    }
+    let mut noise = Noise(5);
+    let noisy: Vec<f64> = clean.iter().map(|v| v + 0.0125 * noise.next()).collect();
+    let p = fitted_period(&t, &noisy, 1.05 * period, 0.1, 5).unwrap();
+    let z = zero_up_crossing(&t, &noisy).unwrap();
+    eprintln!(
+        "noisy record: fitted period {p:.5} s, zero up-crossing {:.5} s, target {period} s",
+        z.mean_period
+    );
+    close(p / period, 1.0, 5e-3, "noisy fitted period");
+    assert!(fitted_period(&t, &noisy, period, 0.0, 5).is_err());
+    assert!(fitted_period(&t, &noisy, period, 1.0, 5).is_err());
+    assert!(fitted_period(&t, &noisy, -1.0, 0.1, 5).is_err());
+    assert!(fitted_period(&t[..3], &noisy[..3], period, 0.1, 5).is_err());
 }
 
 /// The first-harmonic fit returns the amplitude exactly for a noise-free record over whole

@@ -1,8 +1,8 @@
 //! A coarse wave train: the second wave train of the paper (d = 0.5 m, H = 0.1 m, L = 3.0 m,
 //! T = 1.5688 s) made by the piston wave maker in a short channel at dx = 25 mm, the paper's
 //! resolution, for 8 s. The three gauges near the paddle must read the target wave height within
-//! 10 % on average (15 % each) and the period within 2 %, and the damping zone must leave little
-//! reflection.
+//! 10 % on average (15 % each) and the period within 2 % (fitted to the record), and the damping
+//! zone must leave little reflection.
 //!
 //! The channel is two wavelengths long, the second a damping zone, so the waves reflected from
 //! the zone are back at the gauges after about 4.5 s. The zone's rate uses
@@ -18,7 +18,9 @@ use mdbc_isph::case::run::Run;
 use mdbc_isph::case::Case;
 use mdbc_isph::validation::report::ProbeTable;
 use mdbc_isph::validation::wave_train::PERIODIC_HARMONICS;
-use mdbc_isph::waves::analysis::{goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing};
+use mdbc_isph::waves::analysis::{
+    fitted_period, goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing,
+};
 
 /// Length of the channel, m: two wavelengths, the second a damping zone (Eq. 27) in front of
 /// the end wall, so the gauges see little of what comes back.
@@ -127,10 +129,11 @@ fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
         let zc = zero_up_crossing(&t, &eta).unwrap();
         let fit = harmonic_fit(&t, &eta, period).unwrap();
         let fit5 = periodic_fit(&t, &eta, period, PERIODIC_HARMONICS).unwrap();
+        let fitted = fitted_period(&t, &eta, period, 0.1, PERIODIC_HARMONICS).unwrap();
         let heights: Vec<f64> = zc.waves.iter().map(|w| w.height).collect();
         eprintln!(
             "{name}: from {start:.2} s, waves {heights:.4?}, mean H {:.4} m, T {:.4} s, \
-             first-harmonic H {:.4} m, periodic H {:.4} m",
+             fitted T {fitted:.4} s, first-harmonic H {:.4} m, periodic H {:.4} m",
             zc.mean_height, zc.mean_period, fit.height, fit5.height
         );
         assert!(
@@ -148,13 +151,20 @@ fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
             "{name}: first-harmonic height {} m",
             fit.height
         );
-        // Three waves time the period to the sampling interval (5 ms in 1.57 s, 0.3 %) plus
-        // the roughness's jitter of the crossings; 2 % allows for that jitter and catches a
-        // wave maker at the wrong frequency.
+        // The period of the periodic wave fitted to the whole window, within 2 %: that catches
+        // a wave maker at the wrong frequency. It used to be the zero up-crossing period, which
+        // with two or three waves rests on two crossings, each moved by the surface's
+        // roughness (+-dx / 2 over a slope of omega H / 2 = 0.2 m/s: up to 60 ms). Solving
+        // the PPE by GMRES instead of BiCGStab, to the same tolerance, moved those periods
+        // from -0.24 / -0.41 / -0.15 % of the paddle's to -2.6 / +2.1 / -4.5 % at g075 / g100 /
+        // g150, and the fitted ones from -0.34 / +0.24 / -0.03 % to -0.52 / +0.66 / +0.40 %:
+        // the fit stays within the 1 % the issue asks of the full wave trains, the rest of the
+        // 2 % is margin for the train's wave-to-wave scatter. (tests/wave_theory.rs: on a
+        // synthetic record of this length and roughness the fit is within 0.2 %, the
+        // crossings 0.7 %.)
         assert!(
-            (zc.mean_period / period - 1.0).abs() < 0.02,
-            "{name}: mean period {} s against {period} s",
-            zc.mean_period
+            (fitted / period - 1.0).abs() < 0.02,
+            "{name}: fitted period {fitted} s against {period} s"
         );
         first_harmonic.push(fit.height);
         periodic.push(fit5.height);

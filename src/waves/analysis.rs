@@ -409,6 +409,54 @@ pub fn periodic_fit(
     })
 }
 
+/// The period (s) of the record's periodic wave: the period, within `guess (1 +- spread)`, whose
+/// least-squares fit of the mean and `harmonics` harmonics ([`periodic_fit`]) leaves the
+/// smallest residual. It uses every sample of the window, where a zero up-crossing period rests
+/// on two crossings, each moved by the surface's noise: on a record of a few waves it is the
+/// steadier measure of the frequency. The residual is scanned on 64 periods across the interval
+/// and its minimum refined by golden-section search between the scan's neighbours of the best.
+///
+/// # Errors
+///
+/// As [`periodic_fit`] at any period of the interval, and a `spread` outside (0, 1).
+pub fn fitted_period(
+    t: &[Real],
+    eta: &[Real],
+    guess: Real,
+    spread: Real,
+    harmonics: usize,
+) -> Result<Real, WaveError> {
+    if !(spread > 0.0 && spread < 1.0) {
+        return Err(WaveError(format!("spread {spread} outside (0, 1)")));
+    }
+    positive("guess period", guess)?;
+    let residual = |period: Real| -> Result<Real, WaveError> {
+        fit_harmonics(t, eta, period, harmonics).map(|f| f.residual_rms)
+    };
+    let scan = 64;
+    let (lo, hi) = (guess * (1.0 - spread), guess * (1.0 + spread));
+    let step = (hi - lo) / scan as Real;
+    let mut best = (lo, Real::INFINITY);
+    for i in 0..=scan {
+        let period = lo + i as Real * step;
+        let r = residual(period)?;
+        if r < best.1 {
+            best = (period, r);
+        }
+    }
+    let (mut a, mut b) = ((best.0 - step).max(lo), (best.0 + step).min(hi));
+    let g = 0.5 * (5.0f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if residual(c)? < residual(d)? {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    Ok(0.5 * (a + b))
+}
+
 /// Incident and reflected waves separated from two gauges.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reflection {
