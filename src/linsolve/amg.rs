@@ -896,9 +896,7 @@ fn par_rows(v: &mut [f64], f: impl Fn(usize, &mut [f64]) + Sync) {
     if v.len() < PAR_ROWS {
         f(0, v);
     } else {
-        v.par_chunks_mut(CHUNK_ROWS)
-            .enumerate()
-            .for_each(|(c, chunk)| f(c * CHUNK_ROWS, chunk));
+        super::team::chunks_mut(v, CHUNK_ROWS, f);
     }
 }
 

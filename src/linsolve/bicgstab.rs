@@ -1,7 +1,7 @@
 //! Right-preconditioned BiCGStab (van der Vorst 1992), parallel with rayon.
 
 use super::amg::{Amg, AmgWork};
-use super::csr::{with_csr, CsrRef};
+use super::csr::{with_csr, CsrRef, SPMV_PAR_ROWS};
 use super::precond::{BlockIlu0, Jacobi, Preconditioner};
 use super::vecops::{axpy, copy, dot, for_chunks, norm2};
 use super::{CsrMatrix, LinearSolver, SolveError, SolveInfo};
@@ -283,7 +283,19 @@ impl BiCgStab {
         tol_abs: f64,
     ) -> Result<SolveInfo, SolveError> {
         let mut w = std::mem::take(&mut self.work);
-        let result = self.iterate(a, b, x, &mut w, pc, max_iterations, b_norm, tol_abs);
+        // The iteration's loops on a team of spinning threads (`team`), for systems large
+        // enough to have parallel loops, except with block ILU(0), whose blocks are rayon tasks
+        // that a spinning team would leave to this thread alone.
+        let on_team =
+            a.nrows >= SPMV_PAR_ROWS && !(pc == Preconditioner::Ilu0 && self.ilu_blocks > 1);
+        let this = &*self;
+        let wr = &mut w;
+        let mut iterate = move || this.iterate(a, b, x, wr, pc, max_iterations, b_norm, tol_abs);
+        let result = if on_team {
+            super::team::with_team(iterate)
+        } else {
+            iterate()
+        };
         self.work = w;
         result
     }

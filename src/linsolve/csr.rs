@@ -2,8 +2,6 @@
 
 use std::borrow::Cow;
 
-use rayon::prelude::*;
-
 use super::{CsrMatrix, SolveError};
 
 /// Number of rows from which [`spmv`] runs in parallel.
@@ -71,9 +69,7 @@ impl<'a> CsrRef<'a> {
         if self.nrows < SPMV_PAR_ROWS {
             rows(0, y);
         } else {
-            y.par_chunks_mut(SPMV_CHUNK_ROWS)
-                .enumerate()
-                .for_each(|(c, out)| rows(c * SPMV_CHUNK_ROWS, out));
+            super::team::chunks_mut(y, SPMV_CHUNK_ROWS, rows);
         }
     }
 

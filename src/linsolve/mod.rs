@@ -10,6 +10,7 @@ mod amg;
 mod bicgstab;
 mod csr;
 mod precond;
+mod team;
 pub mod vecops;
 
 #[cfg(feature = "petsc")]

@@ -11,8 +11,6 @@
 //! with the same floating-point semantics. Element-wise updates are independent per entry and
 //! therefore exact regardless of how they are split.
 
-use rayon::prelude::*;
-
 /// Vector length from which the kernels run in parallel.
 pub const PAR_THRESHOLD: usize = 8192;
 
@@ -51,11 +49,11 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
             .zip(y.chunks(DOT_BLOCK))
             .fold(0.0, |s, (a, b)| s + block_dot(a, b))
     } else {
-        let partial: Vec<f64> = x
-            .par_chunks(DOT_BLOCK)
-            .zip(y.par_chunks(DOT_BLOCK))
-            .map(|(a, b)| block_dot(a, b))
-            .collect();
+        let mut partial = vec![0.0; x.len().div_ceil(DOT_BLOCK)];
+        super::team::chunks_mut(&mut partial, 1, |c, s| {
+            let (start, end) = (c * DOT_BLOCK, ((c + 1) * DOT_BLOCK).min(x.len()));
+            s[0] = block_dot(&x[start..end], &y[start..end]);
+        });
         partial.iter().fold(0.0, |s, v| s + v)
     }
 }
@@ -74,9 +72,7 @@ where
     if y.len() < PAR_THRESHOLD {
         f(0, y);
     } else {
-        y.par_chunks_mut(UPDATE_CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| f(c * UPDATE_CHUNK, chunk));
+        super::team::chunks_mut(y, UPDATE_CHUNK, f);
     }
 }
 
