@@ -61,8 +61,6 @@
 //! the particle count grows, and its application runs in parallel (the aggregation of the
 //! set-up, a greedy pass, and the coarsest LU are sequential).
 
-use rayon::prelude::*;
-
 use super::csr::{with_csr, CsrRef};
 use super::vecops::norm2;
 use super::{CsrMatrix, SolveError};
@@ -75,6 +73,9 @@ const PAR_ROWS: usize = 4096;
 
 /// Rows per parallel task.
 const CHUNK_ROWS: usize = 1024;
+
+/// Coarse rows per parallel task of the Galerkin product.
+const GALERKIN_BLOCK_ROWS: usize = 128;
 
 const FREE: u32 = u32::MAX;
 
@@ -273,15 +274,27 @@ fn build_rows(
     ncols: usize,
     row: impl Fn(usize, &mut RowAccumulator<'_>) + Sync,
 ) -> Csr {
-    build_blocks(nrows, ncols, |_, _, _| (), |i, _, acc| row(i, acc))
+    let parallel = nrows >= PAR_ROWS;
+    build_blocks(
+        nrows,
+        ncols,
+        CHUNK_ROWS,
+        parallel,
+        |_, _, _| (),
+        |i, _, acc| row(i, acc),
+    )
 }
 
 /// [`build_rows`] with data made for each block of rows: `prepare(first, last, marker)` makes
 /// it before the block's rows `first..last` are built (`marker`, of `ncols` entries all
 /// `usize::MAX`, is free for its use if it leaves it so), and `row(i, data, acc)` reads it.
+/// With `parallel`, blocks of `block_rows` rows are built in parallel; otherwise all rows are
+/// one block. The result is the same either way.
 fn build_blocks<D>(
     nrows: usize,
     ncols: usize,
+    block_rows: usize,
+    parallel: bool,
     prepare: impl Fn(usize, usize, &mut [usize]) -> D + Sync,
     row: impl Fn(usize, &D, &mut RowAccumulator<'_>) + Sync,
 ) -> Csr {
@@ -290,16 +303,20 @@ fn build_blocks<D>(
         let data = prepare(first, last, marker);
         sum_rows(first..last, marker, |i, acc| row(i, &data, acc))
     };
-    let blocks: Vec<RowBlock> = if nrows < PAR_ROWS {
+    let blocks: Vec<RowBlock> = if !parallel {
         let mut marker = Vec::new();
         vec![block(0, nrows, &mut marker)]
     } else {
-        let starts: Vec<usize> = (0..nrows).step_by(CHUNK_ROWS).collect();
-        starts
-            .par_iter()
-            .map_init(Vec::new, |marker, &s| {
-                block(s, (s + CHUNK_ROWS).min(nrows), marker)
-            })
+        let block_rows = block_rows.max(1);
+        let mut slots: Vec<Option<RowBlock>> =
+            (0..nrows.div_ceil(block_rows)).map(|_| None).collect();
+        super::team::chunks_mut_init(&mut slots, 1, Vec::new, |marker, b, slot| {
+            let s = b * block_rows;
+            slot[0] = Some(block(s, (s + block_rows).min(nrows), marker));
+        });
+        slots
+            .into_iter()
+            .map(|b| b.expect("every block is built"))
             .collect()
     };
     let nnz: usize = blocks.iter().map(|b| b.indices.len()).sum();
@@ -375,9 +392,16 @@ fn galerkin<M: Rows>(r: &Csr, a: &M, p: &Csr) -> Csr {
             }
         }
     };
+    // Blocks of coarse rows are built in parallel once the finer level is large: a coarse
+    // level has a few times fewer rows than its finer one (977 under 6,341 on the dam break at
+    // dx = 5 mm), and each of its rows costs many of the finer level's, so the blocks are
+    // smaller than `build_rows`'s.
+    let parallel = a.nrows() >= PAR_ROWS && r.nrows > GALERKIN_BLOCK_ROWS;
     build_blocks(
         r.nrows,
         p.ncols,
+        GALERKIN_BLOCK_ROWS,
+        parallel,
         |first, last, marker| {
             let mut fine: Vec<u32> = r.indices[r.indptr[first]..r.indptr[last]].to_vec();
             fine.sort_unstable();
@@ -893,6 +917,11 @@ impl Amg {
 
 /// Runs `f(offset, chunk)` over `v`, in parallel for long vectors.
 fn par_rows(v: &mut [f64], f: impl Fn(usize, &mut [f64]) + Sync) {
+    par_rows_of(v, f);
+}
+
+/// [`par_rows`] for a slice of any row data.
+fn par_rows_of<T: Send>(v: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
     if v.len() < PAR_ROWS {
         f(0, v);
     } else {
@@ -946,19 +975,19 @@ fn inverse_diagonal<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), Sol
         }
         Ok((di, abs_sum / d.abs()))
     };
-    let rows: Vec<Result<(f64, f64), SolveError>> = if n < PAR_ROWS {
-        (0..n).map(row).collect()
-    } else {
-        (0..n)
-            .into_par_iter()
-            .with_min_len(CHUNK_ROWS)
-            .map(row)
-            .collect()
-    };
+    // Rows in parallel; a bad row leaves `None`, and the first is asked again for its error.
+    let mut rows: Vec<Option<(f64, f64)>> = vec![None; n];
+    par_rows_of(&mut rows, |o, c| {
+        for (k, r) in c.iter_mut().enumerate() {
+            *r = row(o + k).ok();
+        }
+    });
     let mut inv = Vec::with_capacity(n);
     let mut bound = 0.0f64;
-    for r in rows {
-        let (di, ratio) = r?;
+    for (i, r) in rows.into_iter().enumerate() {
+        let Some((di, ratio)) = r else {
+            return Err(row(i).expect_err("the row failed before"));
+        };
         inv.push(di);
         bound = bound.max(ratio);
     }

@@ -162,6 +162,24 @@ impl BiCgStab {
         built
     }
 
+    /// [`BiCgStab::solve_csr`] with the loops of the set-up and the iteration on a team of
+    /// spinning threads (`team`), for systems large enough to have parallel loops, unless
+    /// ILU(0) is split into blocks: those are rayon tasks, which a spinning team would leave to
+    /// this thread alone.
+    fn solve_on_team(
+        &mut self,
+        a: &CsrRef<'_>,
+        b: &[f64],
+        x: &mut [f64],
+        keys: Option<&[u32]>,
+    ) -> Result<SolveInfo, SolveError> {
+        if a.nrows >= SPMV_PAR_ROWS && self.ilu_blocks <= 1 {
+            super::team::with_team(|| self.solve_csr(a, b, x, keys))
+        } else {
+            self.solve_csr(a, b, x, keys)
+        }
+    }
+
     fn solve_csr(
         &mut self,
         a: &CsrRef<'_>,
@@ -283,19 +301,7 @@ impl BiCgStab {
         tol_abs: f64,
     ) -> Result<SolveInfo, SolveError> {
         let mut w = std::mem::take(&mut self.work);
-        // The iteration's loops on a team of spinning threads (`team`), for systems large
-        // enough to have parallel loops, except with block ILU(0), whose blocks are rayon tasks
-        // that a spinning team would leave to this thread alone.
-        let on_team =
-            a.nrows >= SPMV_PAR_ROWS && !(pc == Preconditioner::Ilu0 && self.ilu_blocks > 1);
-        let this = &*self;
-        let wr = &mut w;
-        let mut iterate = move || this.iterate(a, b, x, wr, pc, max_iterations, b_norm, tol_abs);
-        let result = if on_team {
-            super::team::with_team(iterate)
-        } else {
-            iterate()
-        };
+        let result = self.iterate(a, b, x, &mut w, pc, max_iterations, b_norm, tol_abs);
         self.work = w;
         result
     }
@@ -488,7 +494,7 @@ impl LinearSolver for BiCgStab {
     /// `max_iterations` is reached.
     fn solve(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
         self.check_inputs(a, b, x)?;
-        with_csr(a, |m| self.solve_csr(m, b, x, None))
+        with_csr(a, |m| self.solve_on_team(m, b, x, None))
     }
 
     /// As [`BiCgStab::solve`]; with [`Preconditioner::Amg`] and [`BiCgStab::amg_reuse`] above 1,
@@ -514,7 +520,7 @@ impl LinearSolver for BiCgStab {
                 a.rows()
             )));
         }
-        with_csr(a, |m| self.solve_csr(m, b, x, Some(keys)))
+        with_csr(a, |m| self.solve_on_team(m, b, x, Some(keys)))
     }
 
     /// Drops the kept AMG hierarchy.

@@ -30,7 +30,7 @@ const MAX_CHUNKS: usize = 0xffff;
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
 
 /// A loop's body, its lifetime erased: valid while the loop that published it runs.
-type Job = *const (dyn Fn(usize) + Sync);
+type Job = *const (dyn Fn(usize, usize) + Sync);
 
 /// The shared state of a team (see the module documentation).
 struct Team {
@@ -46,6 +46,9 @@ struct Team {
     quit: AtomicBool,
     /// Set when a chunk panicked; the caller panics once the loop is done.
     panicked: AtomicBool,
+    /// Threads of the team, the caller included: the caller is worker 0, the helpers
+    /// `1..threads`.
+    threads: usize,
 }
 
 // SAFETY: `job` is written only by the calling thread, while no chunk of a loop is claimed
@@ -62,8 +65,9 @@ fn unpack(w: u64) -> (u64, usize, usize) {
 }
 
 impl Team {
-    fn new() -> Self {
+    fn new(threads: usize) -> Self {
         Team {
+            threads,
             word: AtomicU64::new(0),
             job: UnsafeCell::new(None),
             finished: AtomicUsize::new(0),
@@ -91,24 +95,25 @@ impl Team {
         }
     }
 
-    /// Runs chunk `c` of the current loop, which the calling thread has claimed.
-    fn execute(&self, c: usize) {
+    /// Runs chunk `c` of the current loop, which the calling thread (worker `worker`) has
+    /// claimed.
+    fn execute(&self, c: usize, worker: usize) {
         // SAFETY: a claimed chunk keeps the loop, and so its body, alive (see `Sync` above).
         let job = unsafe { (*self.job.get()).expect("a published loop has a body") };
         let body = unsafe { &*job };
-        if catch_unwind(AssertUnwindSafe(|| body(c))).is_err() {
+        if catch_unwind(AssertUnwindSafe(|| body(c, worker))).is_err() {
             self.panicked.store(true, Ordering::Relaxed);
         }
         self.finished.fetch_add(1, Ordering::Release);
     }
 
-    /// A helper's life: claim and run chunks until the team quits.
-    fn help(&self) {
+    /// The life of helper `worker`: claim and run chunks until the team quits.
+    fn help(&self, worker: usize) {
         let mut idle = 0u32;
         loop {
             let w = self.word.load(Ordering::Acquire);
             if let Some(c) = self.claim(w) {
-                self.execute(c);
+                self.execute(c, worker);
                 idle = 0;
                 continue;
             }
@@ -124,14 +129,17 @@ impl Team {
         }
     }
 
-    /// Runs `body(c)` for every chunk `c < n` (`n <= MAX_CHUNKS`) on the team; returns when all
-    /// are done.
-    fn run(&self, n: usize, body: &(dyn Fn(usize) + Sync)) {
+    /// Runs `body(c, worker)` for every chunk `c < n` (`n <= MAX_CHUNKS`) on the team, `worker`
+    /// the thread's number in the team; returns when all are done.
+    fn run(&self, n: usize, body: &(dyn Fn(usize, usize) + Sync)) {
         debug_assert!(n <= MAX_CHUNKS);
         // SAFETY: only the lifetime is erased; the pointer is not used after this function
         // returns, which it does only once every chunk is done.
         let job: Job = unsafe {
-            std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static (dyn Fn(usize) + Sync)>(body)
+            std::mem::transmute::<
+                &(dyn Fn(usize, usize) + Sync),
+                &'static (dyn Fn(usize, usize) + Sync),
+            >(body)
         };
         unsafe { *self.job.get() = Some(job) };
         self.finished.store(0, Ordering::Relaxed);
@@ -139,7 +147,7 @@ impl Team {
         let w = (epoch << 32) | ((n as u64) << 16);
         self.word.store(w, Ordering::Release);
         while let Some(c) = self.claim(self.word.load(Ordering::Acquire)) {
-            self.execute(c);
+            self.execute(c, 0);
         }
         while self.finished.load(Ordering::Acquire) < n {
             std::hint::spin_loop();
@@ -173,13 +181,14 @@ pub(crate) fn with_team<R: Send>(body: impl FnOnce() -> R + Send) -> R {
     if threads < 2 || CURRENT.with(|c| !c.get().is_null()) {
         return body();
     }
-    let team = Team::new();
+    let team = Team::new(threads);
     rayon::scope(|s| {
-        for _ in 1..threads {
-            s.spawn(|_| team.help());
+        let team = &team;
+        for worker in 1..threads {
+            s.spawn(move |_| team.help(worker));
         }
         let result = {
-            let _restore = Current(CURRENT.with(|c| c.replace(&team)));
+            let _restore = Current(CURRENT.with(|c| c.replace(team as *const Team)));
             catch_unwind(AssertUnwindSafe(body))
         };
         team.quit.store(true, Ordering::Release);
@@ -190,17 +199,37 @@ pub(crate) fn with_team<R: Send>(body: impl FnOnce() -> R + Send) -> R {
     })
 }
 
-/// A pointer to a slice's data that the chunks of one loop share, each writing its own range.
-struct Shared(*mut f64);
+/// A pointer to a slice's data that the chunks of one loop share, each taking its own range.
+struct Shared<T>(*mut T);
 
-// SAFETY: every chunk of `chunks_mut` forms a slice of its own, disjoint range.
-unsafe impl Sync for Shared {}
-unsafe impl Send for Shared {}
+// SAFETY: every chunk of `chunks_mut_init` forms a slice of its own, disjoint range, and
+// `T: Send` lets that slice be used on another thread.
+unsafe impl<T: Send> Sync for Shared<T> {}
+unsafe impl<T: Send> Send for Shared<T> {}
+
+/// Per-worker state of one loop of [`chunks_mut_init`]: slot `w` is used by worker `w` alone.
+struct States<S>(Vec<UnsafeCell<Option<S>>>);
+
+// SAFETY: each slot is touched only by the one thread that is its worker in the loop.
+unsafe impl<S: Send> Sync for States<S> {}
 
 /// Runs `f(offset, chunk)` over `v` split into chunks of `chunk` entries (the last shorter), in
 /// parallel, like `par_chunks_mut(chunk).enumerate()`: on the thread's team inside
 /// [`with_team`], otherwise on rayon's pool.
-pub(crate) fn chunks_mut(v: &mut [f64], chunk: usize, f: impl Fn(usize, &mut [f64]) + Sync) {
+pub(crate) fn chunks_mut<T: Send>(v: &mut [T], chunk: usize, f: impl Fn(usize, &mut [T]) + Sync) {
+    chunks_mut_init(v, chunk, || (), |_, o, c| f(o, c));
+}
+
+/// [`chunks_mut`] with a state for each thread, like rayon's `map_init`: `init()` makes it the
+/// first time a thread takes a chunk of this loop, and `f(state, offset, chunk)` may reuse it
+/// from chunk to chunk (scratch space); it is dropped when the loop ends. What a chunk computes
+/// must not depend on which state it is given.
+pub(crate) fn chunks_mut_init<T: Send, S: Send>(
+    v: &mut [T],
+    chunk: usize,
+    init: impl Fn() -> S + Sync,
+    f: impl Fn(&mut S, usize, &mut [T]) + Sync,
+) {
     let chunk = chunk.max(1);
     let len = v.len();
     let n = len.div_ceil(chunk);
@@ -208,21 +237,25 @@ pub(crate) fn chunks_mut(v: &mut [f64], chunk: usize, f: impl Fn(usize, &mut [f6
     if team.is_null() || n > MAX_CHUNKS {
         v.par_chunks_mut(chunk)
             .enumerate()
-            .for_each(|(c, s)| f(c * chunk, s));
+            .for_each_init(&init, |s, (c, part)| f(s, c * chunk, part));
         return;
     }
+    // SAFETY: the pointer is set only for the extent of `with_team`'s body, on this thread.
+    let team = unsafe { &*team };
+    let states = States((0..team.threads).map(|_| UnsafeCell::new(None)).collect());
     let data = Shared(v.as_mut_ptr());
-    let body = |c: usize| {
+    let body = |c: usize, worker: usize| {
         let start = c * chunk;
         let end = (start + chunk).min(len);
-        let data = &data;
+        let (data, states) = (&data, &states);
         // SAFETY: chunk c covers start..end of `v`, disjoint from every other chunk's range,
         // and `v` is borrowed mutably for the whole loop.
-        let s = unsafe { std::slice::from_raw_parts_mut(data.0.add(start), end - start) };
-        f(start, s);
+        let part = unsafe { std::slice::from_raw_parts_mut(data.0.add(start), end - start) };
+        // SAFETY: slot `worker` is this thread's alone (`States`).
+        let state = unsafe { &mut *states.0[worker].get() }.get_or_insert_with(&init);
+        f(state, start, part);
     };
-    // SAFETY: the pointer is set only for the extent of `with_team`'s body, on this thread.
-    unsafe { &*team }.run(n, &body);
+    team.run(n, &body);
 }
 
 #[cfg(test)]
