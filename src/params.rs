@@ -146,7 +146,7 @@ pub struct Parameters {
     /// built anew (the solve it was built for included; the cavitation passes of a step count as
     /// solves). A kept hierarchy keeps its coarse levels and its prolongator, matched to the new
     /// system's unknowns by particle id, and smooths with the new matrix; it is built anew sooner
-    /// once its solves have taken 4 iterations more than its first, summed (about what a build
+    /// once its solves have taken 8 iterations more than its first, summed (about what a build
     /// costs), or when a tenth of the unknowns are new to it. Default 16; 1 builds a hierarchy
     /// for every solve. Results with and without reuse agree to the solver tolerance, not bit for
     /// bit; a restart from a checkpoint continues bit for bit either way (the hierarchy is built

@@ -504,8 +504,10 @@ pub const REUSE_MIN_KNOWN: f64 = 0.9;
 
 /// Krylov iterations a kept hierarchy may cost beyond those of its first solve, summed over the
 /// solves it serves, before it is built anew: about what a build costs. On the dam break at
-/// dx = 5 mm (7,500 unknowns, 1 thread) a build takes 17 ms and an iteration 4.2 ms.
-pub const REUSE_EXTRA_ITERATIONS: usize = 4;
+/// dx = 5 mm (7,500 unknowns) from t = 1.5 s, a build took 9.6 ms and an iteration 1.8 ms on one
+/// thread, 8.4 and 1.1 ms on two; over 100 steps there 8 gave a 10 % cheaper solve than 4 on two
+/// threads (6 and 12 between them) and the same on one.
+pub const REUSE_EXTRA_ITERATIONS: usize = 8;
 
 impl Default for Amg {
     fn default() -> Self {
