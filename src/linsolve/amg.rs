@@ -153,6 +153,15 @@ trait Rows: Sync {
     fn nnz(&self) -> usize;
     /// Entries `(column, value)` of row `i`, in storage order.
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_;
+    /// Row `i` times `x`, summed in storage order.
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for (c, v) in self.entries(i) {
+            s += v * x[c as usize];
+        }
+        s
+    }
 }
 
 impl Rows for Csr {
@@ -212,6 +221,17 @@ impl Rows for Scaled<'_, '_> {
         let s = self.scale[i];
         cols.iter().copied().zip(vals.iter().map(move |&v| v * s))
     }
+    /// `scale[i] * (row i of a) . x`: the row's scale applied once to its sum, not to every
+    /// entry (the products differ from those of the scaled entries by round-off only).
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (cols, vals) = self.a.row(i);
+        let mut s = 0.0;
+        for (&c, &v) in cols.iter().zip(vals) {
+            s += v * x[c as usize];
+        }
+        self.scale[i] * s
+    }
 }
 
 /// `y = A x`, or `y += A x` with `add`; rows in parallel for large matrices, each row summed in
@@ -219,10 +239,7 @@ impl Rows for Scaled<'_, '_> {
 fn product<M: Rows>(a: &M, x: &[f64], y: &mut [f64], add: bool) {
     par_rows(y, |first, out| {
         for (k, yi) in out.iter_mut().enumerate() {
-            let mut s = 0.0;
-            for (c, v) in a.entries(first + k) {
-                s += v * x[c as usize];
-            }
+            let s = a.row_dot(first + k, x);
             *yi = if add { *yi + s } else { s };
         }
     });
