@@ -1,10 +1,10 @@
-//! Cell-linked neighbour search and per-point neighbour lists with cached kernel values.
+//! Cell-linked neighbour search and per-point neighbour lists.
 //!
 //! The grid's cells are one kernel support wide, so the neighbours of a point lie in the 3 x 3
 //! block of cells around it. Fluid particles, dummies, mirror points and edge points all query
 //! the same grid.
 
-use crate::kernel::Kernel;
+use crate::kernel::{Kernel, WendlandC2};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -104,32 +104,32 @@ impl CellGrid {
 /// Query points per parallel task of [`Pairs::build`].
 const CHUNK_POINTS: usize = 256;
 
-/// Neighbour lists of a set of query points, in CSR layout, with the kernel data of each pair.
+/// Neighbour lists of a set of query points, in CSR layout.
 ///
 /// For pair `k` of point `i`: `j[k]` the neighbour, `w[k] = W(|x_i - r_j|)`; [`Pairs::rij`],
 /// [`Pairs::r`] and [`Pairs::gw`] give `x_i - r_j`, its length and `grad_i W`, computed from the
-/// points and positions as they were when the list was built (kept in it) and one stored factor.
-/// A pair takes 20 bytes (4 + 8 + 8), or 12 without the kernel values ([`Pairs::build_gradients`],
-/// for the fluid particles' list, the largest of a step, whose kernel values only the kernel
-/// sums need: `W(r)` gives them bit for bit); the list adds 16 bytes per point and per particle
-/// for the copies of their positions.
+/// points and positions as they were when the list was built (kept in it) and, for `grad_i W`,
+/// the kernel (kept too). A pair takes 12 bytes (4 + 8), or 4 without the kernel values
+/// ([`Pairs::build_gradients`], for the fluid particles' list, the largest of a step, whose
+/// kernel values only the kernel sums need: `W(r)` gives them bit for bit); the list adds 16
+/// bytes per point and per particle for the copies of their positions.
 #[derive(Clone, Debug, Default)]
-pub struct Pairs {
+pub struct Pairs<K: Kernel + Clone = WendlandC2> {
     /// `offsets[i]..offsets[i + 1]` are the pairs of point `i`.
     pub offsets: Vec<usize>,
     /// Neighbour particle index.
     pub j: Vec<u32>,
     /// `W(|x_i - r_j|)`; empty for lists built by [`Pairs::build_gradients`].
     pub w: Vec<Real>,
-    /// `grad_i W = rij * gw_factor` (zero for coincident points).
-    gw_factor: Vec<Real>,
+    /// The kernel the list was built with.
+    kernel: K,
     /// The query points `x_i` as built.
     points: Vec<Vector>,
     /// The particle positions `r_j` as built.
     positions: Vec<Vector>,
 }
 
-impl Pairs {
+impl<K: Kernel + Clone> Pairs<K> {
     /// Number of query points.
     pub fn len(&self) -> usize {
         self.offsets.len().saturating_sub(1)
@@ -159,11 +159,13 @@ impl Pairs {
         self.rij(i, k).norm_squared().sqrt()
     }
 
-    /// Gradient of `W` with respect to `x_i` of pair `k` of point `i`: [`Kernel::grad`] bit for
-    /// bit.
+    /// Gradient of `W` with respect to `x_i` of pair `k` of point `i`: [`Kernel::grad`] of
+    /// [`Pairs::rij`] and [`Pairs::r`], bit for bit, evaluated at each call (reading a stored
+    /// factor instead took 8 more bytes a pair and was not faster).
     #[inline]
     pub fn gw(&self, i: usize, k: usize) -> Vector {
-        self.rij(i, k) * self.gw_factor[k]
+        let d = self.rij(i, k);
+        d * self.kernel.grad_factor(d.norm_squared().sqrt())
     }
 
     /// Builds the lists of `points` against the particles at `positions` held in `grid`.
@@ -171,7 +173,7 @@ impl Pairs {
     /// `accept(i, j)` selects particle `j` as a neighbour of point `i` (use it to drop the point
     /// itself, inactive dummies, or whole kinds). Pairs are ordered by particle index, so the
     /// lists do not depend on the thread count.
-    pub fn build<K: Kernel>(
+    pub fn build(
         points: &[Vector],
         positions: &[Vector],
         grid: &CellGrid,
@@ -182,8 +184,8 @@ impl Pairs {
     }
 
     /// As [`Pairs::build`] without the kernel values: [`Pairs::w`] is left empty, which saves
-    /// 8 of a pair's 20 bytes.
-    pub fn build_gradients<K: Kernel>(
+    /// 8 of a pair's 12 bytes.
+    pub fn build_gradients(
         points: &[Vector],
         positions: &[Vector],
         grid: &CellGrid,
@@ -199,7 +201,7 @@ impl Pairs {
         self.w.len() == self.j.len()
     }
 
-    fn build_with<K: Kernel>(
+    fn build_with(
         points: &[Vector],
         positions: &[Vector],
         grid: &CellGrid,
@@ -240,29 +242,31 @@ impl Pairs {
             }
         }
         let total = *offsets.last().unwrap_or(&0);
-        // Second pass: each chunk fills its own range of the final arrays with the kernel data.
         let mut out = Pairs {
             offsets,
             j: Vec::with_capacity(total),
-            w: vec![0.0; if with_w { total } else { 0 }],
-            gw_factor: vec![0.0; total],
+            w: Vec::new(),
+            kernel: kernel.clone(),
             points: points.to_vec(),
             positions: positions.to_vec(),
         };
         for (_, js) in &lists {
             out.j.extend_from_slice(js);
         }
+        if !with_w {
+            return out;
+        }
+        // Second pass: each chunk fills its own range of the kernel values.
+        out.w = vec![0.0; total];
         let mut parts = Vec::with_capacity(lists.len());
-        let (mut w, mut gf) = (&mut out.w[..], &mut out.gw_factor[..]);
+        let mut w = &mut out.w[..];
         for (c, (_, js)) in lists.iter().enumerate() {
-            let n = js.len();
-            let (b, rest_w) = w.split_at_mut(if with_w { n } else { 0 });
-            let (d, rest_gf) = gf.split_at_mut(n);
-            (w, gf) = (rest_w, rest_gf);
-            parts.push((c, js, b, d));
+            let (part, rest) = w.split_at_mut(js.len());
+            w = rest;
+            parts.push((c, js, part));
         }
         let offsets = &out.offsets;
-        parts.into_par_iter().for_each(|(c, js, w, gf)| {
+        parts.into_par_iter().for_each(|(c, js, w)| {
             let base = c * CHUNK_POINTS;
             let first = offsets[base];
             let end = (base + CHUNK_POINTS).min(points.len());
@@ -271,11 +275,7 @@ impl Pairs {
                 for k in offsets[i] - first..offsets[i + 1] - first {
                     // The same difference as `Pairs::rij` forms from the kept copies.
                     let d = x - positions[js[k] as usize];
-                    let r = d.norm_squared().sqrt();
-                    if with_w {
-                        w[k] = kernel.w(r);
-                    }
-                    gf[k] = kernel.grad_factor(r);
+                    w[k] = kernel.w(d.norm_squared().sqrt());
                 }
             }
         });

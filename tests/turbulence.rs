@@ -68,14 +68,17 @@ fn dambreak_gated(dx: Real, turbulence: Turbulence, interior_gate: Real) -> Solv
 }
 
 /// (4) The laminar default is the solver as it was before the model existed: 60 steps of the
-/// dam break at dx = 20 mm (past two reorderings) give the checksum the commit before the model
-/// gave (0x00da0586d48cbb56, on one thread), with the parameter set to laminar explicitly and
-/// with the laminar eddy-viscosity object set by hand. That solver had no interior gate in the
+/// dam break at dx = 20 mm (past two reorderings) give the same checksum with the parameter set
+/// to laminar explicitly and with the laminar eddy-viscosity object set by hand, and the value
+/// the laminar solver has given since the kernel gradient took its closed form (commit
+/// 61ae268, on one thread; a change of rounding in every step). Until that commit the value was
+/// 0x00da0586d48cbb56, the checksum of the commit before the model, so the laminar path is that
+/// solver with only the gradient's rounding changed. That solver had no interior gate in the
 /// free-surface detection, so these runs turn it off; with every parameter at its default (the
 /// gate on) the same three ways of asking for laminar flow agree with each other.
 #[test]
 fn laminar_default_is_bit_identical_to_the_solver_before_the_model() {
-    const BEFORE: u64 = 0x00da_0586_d48c_bb56;
+    const BEFORE: u64 = 0xf820_bb8d_e871_cf81;
     assert_eq!(Parameters::default().turbulence, Turbulence::Laminar);
     let no_gate = Parameters {
         dx: 0.02,

@@ -154,14 +154,18 @@ fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
         // The period of the periodic wave fitted to the whole window, within 2 %: that catches
         // a wave maker at the wrong frequency. It used to be the zero up-crossing period, which
         // with two or three waves rests on two crossings, each moved by the surface's
-        // roughness (+-dx / 2 over a slope of omega H / 2 = 0.2 m/s: up to 60 ms). Solving
-        // the PPE by GMRES instead of BiCGStab, to the same tolerance, moved those periods
-        // from -0.24 / -0.41 / -0.15 % of the paddle's to -2.6 / +2.1 / -4.5 % at g075 / g100 /
-        // g150, and the fitted ones from -0.34 / +0.24 / -0.03 % to -0.52 / +0.66 / +0.40 %:
-        // the fit stays within the 1 % the issue asks of the full wave trains, the rest of the
-        // 2 % is margin for the train's wave-to-wave scatter. (tests/wave_theory.rs: on a
-        // synthetic record of this length and roughness the fit is within 0.2 %, the
-        // crossings 0.7 %.)
+        // roughness (+-dx / 2 over a slope of omega H / 2 = 0.2 m/s: up to 60 ms). Changes of
+        // the solver by round-off (the same equations, the same tolerance) moved the crossing
+        // periods at g075 / g100 / g150 from -0.24 / -0.41 / -0.15 % of the paddle's to
+        // -2.6 / +2.1 / -4.5 % (the PPE by GMRES) and -4.3 / -0.8 / +0.4 % (the kernel
+        // gradient in closed form, commit 61ae268 and again since), the fitted ones from
+        // -0.34 / +0.24 / -0.03 % to -0.52 / +0.66 / +0.40 % and -1.86 / -0.06 / -0.91 %. The
+        // window, 2.8 periods from the end of the paddle's ramp, holds the ramp's transient
+        // and, after 4.5 s, the waves reflected from the damping zone, and the fit reads their
+        // beat as well; so 2 % is a bound on the scatter of this short record, not the 1 %
+        // the issue asks of the full wave trains (there: docs/VALIDATION.md). On a synthetic
+        // record of this length and roughness without them the fit is within 0.2 %, the
+        // crossings 0.7 % (tests/wave_theory.rs).
         assert!(
             (fitted / period - 1.0).abs() < 0.02,
             "{name}: fitted period {fitted} s against {period} s"
