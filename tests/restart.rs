@@ -62,10 +62,18 @@ fn assert_same_fields(a: &Solver, b: &Solver) {
 #[test]
 fn a_dropped_solver_restored_from_its_checkpoint_continues_bit_for_bit() {
     let (case, _) = coarse_dambreak(&[]);
-    // 60 steps straight; 30 steps, a checkpoint file, the solver dropped, a new solver restored
-    // from the file, 30 steps. Both cross reorderings of the particles (every 25 steps).
+    // 60 steps straight, taking the state at step 30 as a run that writes its checkpoints does;
+    // 30 steps, a checkpoint file, the solver dropped, a new solver restored from the file, 30
+    // steps. Both cross reorderings of the particles (every 25 steps). (Taking the state makes
+    // the solver build its next AMG hierarchy anew, as the restored one must: without it the
+    // hierarchy of step 30 may serve step 31, the same flow to the solver's tolerance but not
+    // the same bits; see the next test.)
     let mut straight = case.build_solver().unwrap();
-    for _ in 0..60 {
+    for _ in 0..30 {
+        straight.step().unwrap();
+    }
+    let _ = straight.checkpoint_state();
+    for _ in 0..30 {
         straight.step().unwrap();
     }
     let dir = scratch("solver");
