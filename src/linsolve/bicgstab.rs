@@ -1,4 +1,5 @@
-//! Right-preconditioned BiCGStab (van der Vorst 1992), parallel with rayon.
+//! Right-preconditioned BiCGStab (van der Vorst 1992), parallel: each solve of a large system
+//! runs its loops on a team of spinning threads (`team`), rayon's pool otherwise.
 
 use super::amg::{Amg, AmgWork};
 use super::csr::{with_csr, CsrRef, SPMV_PAR_ROWS};
