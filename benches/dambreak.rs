@@ -8,9 +8,9 @@
 //! (VmHWM of /proc/self/status, Linux) per particle. `--steps N` stops after N steps (for the
 //! finest resolutions of a scaling study); `--amg-reuse N` sets `Parameters::ppe_amg_reuse`,
 //! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
-//! shipped case file instead of rest (the checkpoint's parameters, with `--precond`,
-//! `--amg-reuse` and `--ilu-blocks` applied; `--t-end` is the end of the window, `--dx` is
-//! ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
+//! shipped case file instead of rest (the checkpoint's parameters, its preconditioner among
+//! them, with `--precond`, `--amg-reuse` and `--ilu-blocks` applied where given; `--t-end` is
+//! the end of the window, `--dx` is ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
 //! break: its geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
 //! `--ilu-blocks` applied where given; a case with moving walls is refused, because this bench
 //! does not drive them.
@@ -55,9 +55,19 @@ fn main() {
         );
         case
     });
-    let base = match &case {
-        Some(c) => c.parameters().unwrap_or_else(|e| panic!("--case: {e}")),
-        None => Parameters::default(),
+    // `--from FILE`: the state of a checkpoint of the shipped case (`mdbc-isph run
+    // cases/dambreak_lobovsky.toml --checkpoint-every ...`); its parameters are the base, with
+    // the preconditioner, reuse and blocks chosen here; `--t-end` is then the end time of the
+    // window.
+    let from = arg(&args, "--from").map(|f| {
+        mdbc_isph::checkpoint::read(std::path::Path::new(&f))
+            .unwrap_or_else(|e| panic!("--from {f}: {e}"))
+            .state
+    });
+    let base = match (&from, &case) {
+        (Some(state), _) => state.parameters.clone(),
+        (None, Some(c)) => c.parameters().unwrap_or_else(|e| panic!("--case: {e}")),
+        (None, None) => Parameters::default(),
     };
     let ppe_preconditioner = match arg(&args, "--precond").as_deref() {
         None => base.ppe_preconditioner,
@@ -72,20 +82,12 @@ fn main() {
     let ppe_ilu_blocks: usize = arg(&args, "--ilu-blocks")
         .and_then(|s| s.parse().ok())
         .unwrap_or(base.ppe_ilu_blocks);
-    // `--from FILE`: the state of a checkpoint of the shipped case (`mdbc-isph run
-    // cases/dambreak_lobovsky.toml --checkpoint-every ...`), its parameters with the
-    // preconditioner and reuse chosen here; `--t-end` is then the end time of the window.
-    let from = arg(&args, "--from").map(|f| {
-        mdbc_isph::checkpoint::read(std::path::Path::new(&f))
-            .unwrap_or_else(|e| panic!("--from {f}: {e}"))
-            .state
-    });
     let params = match &from {
-        Some(state) => Parameters {
+        Some(_) => Parameters {
             ppe_preconditioner,
             ppe_amg_reuse,
             ppe_ilu_blocks,
-            ..state.parameters.clone()
+            ..base.clone()
         },
         None => Parameters {
             dx: dx_arg.unwrap_or(if case.is_some() { base.dx } else { 0.005 }),
