@@ -707,3 +707,45 @@ fn a_kept_hierarchy_that_does_not_converge_is_built_anew_before_ilu0_is_tried() 
         "{iterations}"
     );
 }
+
+/// A screening solve (`LinearSolver::screen_keyed`) stops at its looser tolerance: its true
+/// relative residual is at most that tolerance and above the solver's own (a solve that went on
+/// to the full tolerance would pass the first check and fail the second), in fewer iterations
+/// than the full solve; the solver's own tolerance is back afterwards (the next keyed solve
+/// meets it), and a tolerance tighter than the solver's own gives the full solve.
+#[test]
+fn a_screening_solve_stops_at_its_tolerance_and_leaves_the_solver_as_it_was() {
+    let (a, keys) = lattice_laplacian(70, 0, &[]);
+    let n = a.rows();
+    let b: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 37) % 11) as f64 * 0.1).collect();
+    let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let residual = |x: &[f64]| {
+        let mut ax = vec![0.0; n];
+        spmv(&a, x, &mut ax);
+        ax.iter()
+            .zip(&b)
+            .map(|(p, q)| (q - p) * (q - p))
+            .sum::<f64>()
+            .sqrt()
+            / b_norm
+    };
+    let mut s = BiCgStab::new(Preconditioner::Amg).with_tolerance(1e-10);
+    s.amg_reuse = 16;
+    let mut x = vec![0.0; n];
+    let screened = s.screen_keyed(&a, &b, &mut x, &keys, 1e-3).unwrap();
+    let r = residual(&x);
+    assert!(r <= 1e-3 && r > 1e-10, "screened residual {r:e}");
+    assert_eq!(s.tolerance, 1e-10);
+    let mut y = vec![0.0; n];
+    let full = s.solve_keyed(&a, &b, &mut y, &keys).unwrap();
+    assert!(residual(&y) <= 1e-10, "full residual {:e}", residual(&y));
+    assert!(
+        screened.iterations < full.iterations,
+        "{} screening iterations against {} full",
+        screened.iterations,
+        full.iterations
+    );
+    let mut z = vec![0.0; n];
+    s.screen_keyed(&a, &b, &mut z, &keys, 1e-12).unwrap();
+    assert!(residual(&z) <= 1e-10);
+}
