@@ -106,9 +106,6 @@ pub struct Parameters {
     /// particles into clusters. Fluid particles whose solved pressure is negative are made
     /// Dirichlet p = 0 particles and the PPE is solved again (at most three extra solves per
     /// step, counted in the step's PPE iterations); negative values left after that are clipped.
-    /// The first solve, which only picks those particles, goes to a relative tolerance of 1e-3
-    /// (or `ppe_tolerance` if looser); when it finds none in tension the same system is solved on
-    /// to `ppe_tolerance`.
     pub clamp_negative_pressure: bool,
     /// Wall guard: a fluid particle closer than `0.4 dx` to a wall that still moves into it loses
     /// that normal velocity after the corrector (counted in the step report). Default true.

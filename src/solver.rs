@@ -203,10 +203,6 @@ pub struct Solver {
 /// last, and its iterations are added to the step's PPE iterations.
 const CAVITATION_PASSES: usize = 3;
 
-/// Relative tolerance of the screening solve that starts the cavitation passes (see
-/// `LinearSolver::screen_keyed`); never tighter than the PPE's own.
-const CAVITATION_SCREEN_TOLERANCE: Real = 1e-3;
-
 /// Runs `f` on a thread of rayon's current pool: at once on a pool thread, else handed to the
 /// pool, the caller blocking until it returns. A step makes some hundred parallel loops; called
 /// from a thread outside the pool (a host program's main thread), each of them would be handed
@@ -1015,11 +1011,6 @@ impl Solver {
         let mut iterations = 0;
         let mut pass = 0;
         let mut cavitated_now = vec![false; particles.len()];
-        // With the cavitation passes the first solve only picks the particles in tension, so it
-        // is a screening solve to a looser tolerance; when it finds none, the same system is
-        // solved on to the full tolerance from its result.
-        let screen_tolerance = CAVITATION_SCREEN_TOLERANCE.max(prm.ppe_tolerance);
-        let mut screen = prm.clamp_negative_pressure && screen_tolerance > prm.ppe_tolerance;
         let (system, x, info) = loop {
             let mut x: Vec<Real> = system
                 .particle_of
@@ -1034,23 +1025,12 @@ impl Solver {
                     .iter()
                     .map(|&i| particles.id[i as usize])
                     .collect();
-                let result = if screen {
-                    self.linear.screen_keyed(
-                        &system.matrix,
-                        &system.rhs,
-                        &mut x,
-                        &keys,
-                        screen_tolerance,
-                    )
-                } else {
-                    self.linear
-                        .solve_keyed(&system.matrix, &system.rhs, &mut x, &keys)
-                };
-                result.map_err(|source| StepError::Ppe { time, source })?
+                self.linear
+                    .solve_keyed(&system.matrix, &system.rhs, &mut x, &keys)
+                    .map_err(|source| StepError::Ppe { time, source })?
             };
             times.solve += lap.split();
             iterations += info.iterations;
-            let screened = std::mem::take(&mut screen);
             let mut cavitated = 0usize;
             if prm.clamp_negative_pressure && pass < CAVITATION_PASSES {
                 for (r, &i) in system.particle_of.iter().enumerate() {
@@ -1059,11 +1039,6 @@ impl Solver {
                     cavitated += usize::from(cavitated_now[i]);
                     warm[i] = x[r].max(0.0);
                 }
-            }
-            if screened && cavitated == 0 {
-                // Nothing in tension: the full solve of the same system, from the screening's
-                // result (in `warm`).
-                continue;
             }
             pass += 1;
             if cavitated == 0 {

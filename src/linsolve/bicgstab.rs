@@ -66,8 +66,6 @@ pub struct BiCgStab {
     pub ilu_blocks: usize,
     fallbacks: u64,
     amg_builds: u64,
-    /// Inside [`LinearSolver::screen_keyed`]: the AMG rebuild rule is not told the iterations.
-    screening: bool,
     jacobi: Jacobi,
     ilu: BlockIlu0,
     amg: Amg,
@@ -125,7 +123,6 @@ impl BiCgStab {
             ilu_blocks: 1,
             fallbacks: 0,
             amg_builds: 0,
-            screening: false,
             work: Workspace::default(),
         }
     }
@@ -228,7 +225,7 @@ impl BiCgStab {
                 });
                 let error = match first {
                     Ok(info) => {
-                        self.record_amg_iterations(info.iterations);
+                        self.amg.record_iterations(info.iterations);
                         return Ok(SolveInfo {
                             iterations: info.iterations + used,
                             ..info
@@ -285,7 +282,7 @@ impl BiCgStab {
         let result = self.run(a, b, x, pc, self.max_iterations, b_norm, tol_abs);
         if pc == Preconditioner::Amg {
             match &result {
-                Ok(info) => self.record_amg_iterations(info.iterations),
+                Ok(info) => self.amg.record_iterations(info.iterations),
                 Err(_) => self.amg.forget(),
             }
         }
@@ -308,13 +305,6 @@ impl BiCgStab {
         let result = self.iterate(a, b, x, &mut w, pc, max_iterations, b_norm, tol_abs);
         self.work = w;
         result
-    }
-
-    /// Tells the AMG rebuild rule a solve's iterations, unless the solve is a screening one.
-    fn record_amg_iterations(&mut self, iterations: usize) {
-        if !self.screening {
-            self.amg.record_iterations(iterations);
-        }
     }
 
     /// Solves that fell back from AMG to ILU(0) since the solver was made.
@@ -532,30 +522,6 @@ impl LinearSolver for BiCgStab {
             )));
         }
         with_csr(a, |m| self.solve_on_team(m, b, x, Some(keys)))
-    }
-
-    /// As [`BiCgStab::solve_keyed`] at `tolerance` when it is looser than
-    /// [`BiCgStab::tolerance`]; its iterations do not count towards the rebuild rule of a kept
-    /// AMG hierarchy (a looser solve takes fewer, which the rule would read as a better
-    /// hierarchy).
-    fn screen_keyed(
-        &mut self,
-        a: &CsrMatrix,
-        b: &[f64],
-        x: &mut [f64],
-        keys: &[u32],
-        tolerance: f64,
-    ) -> Result<SolveInfo, SolveError> {
-        let own = self.tolerance;
-        if !(tolerance.is_finite() && tolerance > own) {
-            return self.solve_keyed(a, b, x, keys);
-        }
-        self.tolerance = tolerance;
-        self.screening = true;
-        let result = self.solve_keyed(a, b, x, keys);
-        self.tolerance = own;
-        self.screening = false;
-        result
     }
 
     /// Drops the kept AMG hierarchy.

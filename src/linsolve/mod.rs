@@ -139,27 +139,6 @@ pub trait LinearSolver: Send {
         self.solve(a, b, x)
     }
 
-    /// Solves `A x = b` like [`LinearSolver::solve_keyed`], but only to the relative tolerance
-    /// `tolerance` where that is looser than the solver's own: a screening solve, whose result
-    /// only decides what the next, full solve is (the PPE's cavitation passes use one to find
-    /// the particles in tension). A solver that keeps work between solves does not learn from
-    /// this one. The default solves to the solver's own tolerance.
-    ///
-    /// # Errors
-    ///
-    /// As [`LinearSolver::solve_keyed`].
-    fn screen_keyed(
-        &mut self,
-        a: &CsrMatrix,
-        b: &[Real],
-        x: &mut [Real],
-        keys: &[u32],
-        tolerance: Real,
-    ) -> Result<SolveInfo, SolveError> {
-        let _ = tolerance;
-        self.solve_keyed(a, b, x, keys)
-    }
-
     /// Drops whatever the solver keeps from one keyed solve to the next, so that the next solve is
     /// the one a newly made solver would do. The default keeps nothing.
     fn forget(&mut self) {}
