@@ -934,13 +934,8 @@ impl Amg {
     }
 }
 
-/// Runs `f(offset, chunk)` over `v`, in parallel for long vectors.
-fn par_rows(v: &mut [f64], f: impl Fn(usize, &mut [f64]) + Sync) {
-    par_rows_of(v, f);
-}
-
-/// [`par_rows`] for a slice of any row data.
-fn par_rows_of<T: Send>(v: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
+/// Runs `f(offset, chunk)` over `v` (a value per row), in parallel for long vectors.
+fn par_rows<T: Send>(v: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
     if v.len() < PAR_ROWS {
         f(0, v);
     } else {
@@ -996,7 +991,7 @@ fn inverse_diagonal<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), Sol
     };
     // Rows in parallel; a bad row leaves `None`, and the first is asked again for its error.
     let mut rows: Vec<Option<(f64, f64)>> = vec![None; n];
-    par_rows_of(&mut rows, |o, c| {
+    par_rows(&mut rows, |o, c| {
         for (k, r) in c.iter_mut().enumerate() {
             *r = row(o + k).ok();
         }

@@ -383,18 +383,11 @@ pub fn periodic_fit(
             .map(|i| i as Real * step)
             .max_by(|a, b| g(*a).total_cmp(&g(*b)))
             .unwrap_or(0.0);
-        // Golden-section search for the maximum of g within one step either side.
-        let (mut a, mut b) = (best - step, best + step);
-        let r = 0.5 * (5.0f64.sqrt() - 1.0);
-        for _ in 0..60 {
-            let (c, d) = (b - r * (b - a), a + r * (b - a));
-            if g(c) > g(d) {
-                b = d;
-            } else {
-                a = c;
-            }
-        }
-        f.wave(0.5 * (a + b))
+        // The maximum of g within one step either side.
+        let ph = golden_section(best - step, best + step, |ph| {
+            Ok::<_, std::convert::Infallible>(-g(ph))
+        });
+        f.wave(ph.unwrap_or_else(|e| match e {}))
     };
     let (crest, trough) = (extreme(1.0), extreme(-1.0));
     Ok(PeriodicFit {
@@ -444,11 +437,20 @@ pub fn fitted_period(
             best = (period, r);
         }
     }
-    let (mut a, mut b) = ((best.0 - step).max(lo), (best.0 + step).min(hi));
-    let g = 0.5 * (5.0f64.sqrt() - 1.0);
+    golden_section((best.0 - step).max(lo), (best.0 + step).min(hi), residual)
+}
+
+/// The minimum of `f` on `[a, b]` (where it has one, no other) by 60 steps of golden-section
+/// search: the midpoint of the last interval. An error of `f` ends the search.
+fn golden_section<E>(
+    mut a: Real,
+    mut b: Real,
+    f: impl Fn(Real) -> Result<Real, E>,
+) -> Result<Real, E> {
+    let r = 0.5 * (5.0f64.sqrt() - 1.0);
     for _ in 0..60 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if residual(c)? < residual(d)? {
+        let (c, d) = (b - r * (b - a), a + r * (b - a));
+        if f(c)? < f(d)? {
             b = d;
         } else {
             a = c;
