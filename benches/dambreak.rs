@@ -10,7 +10,7 @@
 //! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
 //! shipped case file instead of rest (the checkpoint's parameters, its preconditioner among
 //! them, with `--precond`, `--amg-reuse` and `--ilu-blocks` applied where given; `--t-end` is
-//! the end of the window, `--dx` is ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
+//! the end of the window, 0.2 s after the checkpoint by default, `--dx` is ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
 //! break: its geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
 //! `--ilu-blocks` applied where given; a case with moving walls is refused, because this bench
 //! does not drive them.
@@ -33,9 +33,10 @@ fn main() {
         s.parse()
             .unwrap_or_else(|_| panic!("--dx {s:?}: expected a length in m"))
     });
-    let t_end: f64 = arg(&args, "--t-end")
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0.2);
+    let t_end_arg: Option<f64> = arg(&args, "--t-end").map(|s| {
+        s.parse()
+            .unwrap_or_else(|_| panic!("--t-end {s:?}: expected a time in s"))
+    });
     let max_steps: usize = arg(&args, "--steps")
         .and_then(|s| s.parse().ok())
         .unwrap_or(usize::MAX);
@@ -115,6 +116,13 @@ fn main() {
             .unwrap_or_else(|e| panic!("--from: {e}"));
     }
     let t_start = solver.time();
+    // From rest the window ends at 0.2 s; from a checkpoint it is 0.2 s long unless `--t-end`
+    // says where it ends, which must then be later than the checkpoint.
+    let t_end = t_end_arg.unwrap_or(t_start + 0.2);
+    assert!(
+        t_end > t_start,
+        "--t-end {t_end}: the window must end after its start, t = {t_start} s"
+    );
     let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
     let mut times = Vec::new();
     let mut iterations = Vec::new();
@@ -134,6 +142,13 @@ fn main() {
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    if times.is_empty() {
+        eprintln!(
+            "no step completed{}",
+            failure.map(|e| format!(": {e}")).unwrap_or_default()
+        );
+        std::process::exit(1);
+    }
     let mut sorted = times.clone();
     sorted.sort_by(f64::total_cmp);
     let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);

@@ -62,7 +62,7 @@
 //! set-up, a greedy pass, and the coarsest LU are sequential).
 
 use super::csr::{with_csr, CsrRef};
-use super::vecops::norm2;
+use super::vecops::{norm2, sparse_dot};
 use super::{CsrMatrix, SolveError};
 
 /// Largest number of levels of the hierarchy, the finest included.
@@ -80,6 +80,10 @@ const GALERKIN_BLOCK_ROWS: usize = 128;
 const FREE: u32 = u32::MAX;
 
 /// Sparse matrix in compressed sparse row form with 32-bit column indices.
+///
+/// Every column index is less than `ncols`: [`Rows::row_dot`] reads the vector at them
+/// unchecked. The two constructors keep it: [`build_blocks`] files each column through a marker
+/// of `ncols` entries (which panics on a larger one) and [`Csr::transpose`] stores row numbers.
 #[derive(Clone, Debug, Default)]
 struct Csr {
     nrows: usize,
@@ -153,15 +157,9 @@ trait Rows: Sync {
     fn nnz(&self) -> usize;
     /// Entries `(column, value)` of row `i`, in storage order.
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_;
-    /// Row `i` times `x`, summed in storage order.
-    #[inline]
-    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        let mut s = 0.0;
-        for (c, v) in self.entries(i) {
-            s += v * x[c as usize];
-        }
-        s
-    }
+    /// Row `i` times `x`, summed in storage order; panics when `x` is shorter than a row of
+    /// the matrix.
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64;
 }
 
 impl Rows for Csr {
@@ -179,6 +177,13 @@ impl Rows for Csr {
         let (cols, vals) = self.row(i);
         cols.iter().copied().zip(vals.iter().copied())
     }
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        assert!(x.len() >= self.ncols);
+        let (cols, vals) = self.row(i);
+        // SAFETY: every column index is below `ncols` (the invariant of the type).
+        unsafe { sparse_dot(cols, vals, x) }
+    }
 }
 
 impl Rows for CsrRef<'_> {
@@ -195,6 +200,13 @@ impl Rows for CsrRef<'_> {
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
         let (cols, vals) = self.row(i);
         cols.iter().copied().zip(vals.iter().copied())
+    }
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        assert!(x.len() >= self.ncols);
+        let (cols, vals) = self.row(i);
+        // SAFETY: every column index is below `ncols` (the invariant of the type).
+        unsafe { sparse_dot(cols, vals, x) }
     }
 }
 
@@ -225,12 +237,10 @@ impl Rows for Scaled<'_, '_> {
     /// entry (the products differ from those of the scaled entries by round-off only).
     #[inline]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        assert!(x.len() >= self.a.ncols);
         let (cols, vals) = self.a.row(i);
-        let mut s = 0.0;
-        for (&c, &v) in cols.iter().zip(vals) {
-            s += v * x[c as usize];
-        }
-        self.scale[i] * s
+        // SAFETY: every column index of a `CsrRef` is below its `ncols`.
+        self.scale[i] * unsafe { sparse_dot(cols, vals, x) }
     }
 }
 

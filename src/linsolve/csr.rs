@@ -11,6 +11,9 @@ pub const SPMV_PAR_ROWS: usize = 4096;
 pub const SPMV_CHUNK_ROWS: usize = 1024;
 
 /// A borrowed CSR view with a zero-based row pointer.
+///
+/// Every entry of `indices` is less than `ncols` (what a `sprs` matrix guarantees; a view
+/// built by hand must keep it): the products read the vector at these indices unchecked.
 #[derive(Debug)]
 pub(crate) struct CsrRef<'a> {
     /// Number of rows.
@@ -54,16 +57,13 @@ impl<'a> CsrRef<'a> {
 
     /// `y = A x`, rows split across threads for large matrices. Sizes must agree.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        debug_assert_eq!(x.len(), self.ncols);
-        debug_assert_eq!(y.len(), self.nrows);
+        assert_eq!(x.len(), self.ncols);
+        assert_eq!(y.len(), self.nrows);
         let rows = |first: usize, out: &mut [f64]| {
             for (k, yi) in out.iter_mut().enumerate() {
                 let (cols, vals) = self.row(first + k);
-                let mut s = 0.0;
-                for (c, v) in cols.iter().zip(vals) {
-                    s += v * x[*c as usize];
-                }
-                *yi = s;
+                // SAFETY: every column index is below `ncols`, which `x` has (checked above).
+                *yi = unsafe { super::vecops::sparse_dot(cols, vals, x) };
             }
         };
         if self.nrows < SPMV_PAR_ROWS {

@@ -20,6 +20,28 @@ pub const DOT_BLOCK: usize = 4096;
 /// Chunk length of parallel element-wise updates.
 const UPDATE_CHUNK: usize = 4096;
 
+/// `sum_k vals[k] * x[cols[k]]`: one sparse row times a dense vector, summed in storage order
+/// (so the result does not depend on how rows are split among threads).
+///
+/// `x` is read without bounds checks, and the function is always inlined: with the checks and
+/// a call per row, the products of the PPE solve (rows of about 25 entries) took a fifth more
+/// time. Four interleaved partial sums instead of one were no faster.
+///
+/// # Safety
+///
+/// Every entry of `cols` must be less than `x.len()`.
+#[inline(always)]
+pub(crate) unsafe fn sparse_dot(cols: &[u32], vals: &[f64], x: &[f64]) -> f64 {
+    debug_assert!(cols.iter().all(|&c| (c as usize) < x.len()));
+    // SAFETY: the caller guarantees that every column is an index of `x`.
+    let g = |c: u32| unsafe { *x.get_unchecked(c as usize) };
+    let mut s = 0.0;
+    for (&c, &v) in cols.iter().zip(vals) {
+        s += v * g(c);
+    }
+    s
+}
+
 /// Sum of `x[i] * y[i]` over one block, with four interleaved accumulators (fixed order).
 #[inline]
 fn block_dot(x: &[f64], y: &[f64]) -> f64 {
