@@ -624,15 +624,14 @@ impl Solver {
             return Err(StepError::InvalidTimeStep(dt));
         }
         let mut lap = Lap::start();
-        let mut particles = self.particles.clone();
         let mut boundary = self.boundary.clone();
         let mut times = StageTimes {
             steps: 1,
             other: lap.split(),
             ..StageTimes::default()
         };
-        let (report, v_max, a_max) =
-            on_pool_thread(|| self.advance(&mut particles, &mut boundary, dt, &mut times))?;
+        let (particles, report, v_max, a_max) =
+            on_pool_thread(|| self.advance(&mut boundary, dt, &mut times))?;
         self.stage_times.add(&times);
         self.particles = particles;
         self.boundary = boundary;
@@ -757,14 +756,47 @@ impl Solver {
         }
     }
 
-    /// One step on the given state; returns the report, the new maximum speed and acceleration.
+    /// One step from `self.particles` (and `boundary`, a copy of the solver's, which it moves
+    /// on): the particles after the step, the report, the new maximum speed and acceleration. The state is read, not copied, up to the end of the
+    /// PPE solve, the step's peak of memory; the new state is built after it. The only change
+    /// made to `self.particles` is the reordering of the fluid every `reorder_interval` steps,
+    /// which a failed step undoes (a permutation, so bit for bit).
     fn advance(
         &mut self,
-        particles: &mut Particles,
         boundary: &mut Boundary,
         dt: Real,
         times: &mut StageTimes,
-    ) -> Result<(StepReport, Real, Real), StepError> {
+    ) -> Result<(Particles, StepReport, Real, Real), StepError> {
+        let mut lap = Lap::start();
+        // 0. Reorder the fluid by cell now and then, for memory locality.
+        let prm = &self.params;
+        let nf = self.particles.n_fluid;
+        let perm = (prm.reorder_interval > 0 && self.steps % prm.reorder_interval as u64 == 0)
+            .then(|| {
+                let grid = CellGrid::build(&self.particles.position[..nf], self.kernel.support());
+                let perm: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
+                self.particles.permute_fluid(&perm);
+                perm
+            });
+        times.neighbours += lap.split();
+        let result = self.advance_ordered(boundary, dt, times);
+        if let (Err(_), Some(perm)) = (&result, perm) {
+            let mut inverse = vec![0; perm.len()];
+            for (i, &p) in perm.iter().enumerate() {
+                inverse[p] = i;
+            }
+            self.particles.permute_fluid(&inverse);
+        }
+        result
+    }
+
+    /// [`Solver::advance`] after the reordering.
+    fn advance_ordered(
+        &mut self,
+        boundary: &mut Boundary,
+        dt: Real,
+        times: &mut StageTimes,
+    ) -> Result<(Particles, StepReport, Real, Real), StepError> {
         let mut lap = Lap::start();
         if self
             .state_taken
@@ -774,24 +806,16 @@ impl Solver {
         }
         let prm = self.params.clone();
         let time = self.time;
+        let particles = &self.particles;
         let nf = particles.n_fluid;
         let volume = prm.dx * prm.dx;
         let h = self.kernel.h();
         let eta2 = (0.1 * h) * (0.1 * h);
 
-        // 0. Reorder the fluid by cell now and then, for memory locality.
-        if prm.reorder_interval > 0 && self.steps % prm.reorder_interval as u64 == 0 {
-            let grid = CellGrid::build(&particles.position[..nf], self.kernel.support());
-            let perm: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
-            particles.permute_fluid(&perm);
-        }
-        times.neighbours += lap.split();
-
         // 1-3. Neighbours, wall activity (C_van), kernel correction, free surface.
         let mut snap = self.snapshot(particles, boundary, times);
         lap.split();
         let pairs = &snap.pairs;
-        particles.free_surface = snap.free_surface.clone();
         let active = boundary.active.clone();
         let with_dummies = prm.mirror_includes_dummies;
         let mirror_pairs = Pairs::build(
@@ -818,11 +842,17 @@ impl Solver {
         times.walls += lap.split();
 
         // 4b. Turbulence (k-epsilon): nu_T^n for the predictor, k and eps to n+1.
+        // k, eps and nu_T after the step, kept here until the new state is made.
+        let mut turbulence_new = None;
         let nu_t = if prm.turbulence == Turbulence::KEpsilon {
-            if particles.k.len() != nf || particles.eps.len() != nf {
+            let fresh;
+            let (k, eps) = if particles.k.len() != nf || particles.eps.len() != nf {
                 // A state without turbulence fields (restored from a laminar one): start afresh.
-                (particles.k, particles.eps, particles.nu_t) = initial_turbulence(&prm, nf);
-            }
+                fresh = initial_turbulence(&prm, nf);
+                (&fresh.0, &fresh.1)
+            } else {
+                (&particles.k, &particles.eps)
+            };
             let update = turbulence::advance(
                 &turbulence::Inputs {
                     pairs,
@@ -839,13 +869,11 @@ impl Solver {
                     h,
                     dt,
                 },
-                &particles.k,
-                &particles.eps,
+                k,
+                eps,
             );
-            particles.k = update.k;
-            particles.eps = update.eps;
-            particles.nu_t = update.nu_t;
-            Some(&particles.nu_t)
+            let (_, _, nu_t) = turbulence_new.insert((update.k, update.eps, update.nu_t));
+            Some(&*nu_t)
         } else {
             None
         };
@@ -922,7 +950,7 @@ impl Solver {
         let v_edge = boundary.edge_velocities(
             &edge_pairs,
             &v_star,
-            &particles.free_surface,
+            &snap.free_surface,
             &snap.wall_distance,
             prm.dx,
             prm.c_cut_beta,
@@ -934,7 +962,7 @@ impl Solver {
         let volume_error: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {
-                if prm.volume_relaxation == 0.0 || particles.free_surface[i] {
+                if prm.volume_relaxation == 0.0 || snap.free_surface[i] {
                     return 0.0;
                 }
                 let cut_now = self.cut.at((snap.surface_distance[i] + 0.5 * prm.dx) / h);
@@ -970,7 +998,7 @@ impl Solver {
             &ppe::FluidRowInputs {
                 pairs,
                 correction: &snap.correction,
-                free_surface: &particles.free_surface,
+                free_surface: &snap.free_surface,
                 div_v: &div_v,
                 volume_error: &volume_error,
                 gamma: prm.volume_relaxation,
@@ -1063,6 +1091,15 @@ impl Solver {
             system.row_of.len() == particles.len()
                 && system.row_of.iter().filter(|&&r| r != NO_ROW).count() == x.len()
         );
+        let ppe_unknowns = x.len();
+        drop((system, x));
+        // The new state, made after the solve: the particles as they were, with what the step
+        // has found so far.
+        let mut particles = particles.clone();
+        particles.free_surface = snap.free_surface.clone();
+        if let Some((k, eps, nu_t)) = turbulence_new {
+            (particles.k, particles.eps, particles.nu_t) = (k, eps, nu_t);
+        }
 
         times.assembly += lap.split();
 
@@ -1313,7 +1350,7 @@ impl Solver {
             dt,
             ppe_iterations: info.iterations,
             ppe_residual: info.residual,
-            ppe_unknowns: x.len(),
+            ppe_unknowns,
             n_fluid: nf,
             n_free_surface: particles.free_surface.iter().filter(|&&f| f).count(),
             n_active_dummies: boundary.active.iter().filter(|&&a| a).count(),
@@ -1323,7 +1360,7 @@ impl Solver {
             n_removed: escaped.len(),
         };
         times.other += lap.split();
-        Ok((report, v_max, a_max))
+        Ok((particles, report, v_max, a_max))
     }
 }
 

@@ -76,7 +76,8 @@
 //! `k`, `eps` and the last step's `nu_T` live in [`crate::particles::Particles`] (`k`, `eps`,
 //! `nu_t`, one per fluid particle, empty in laminar runs), so they move with the particles
 //! wherever the particles move: reordering, removal of escaped fluid, checkpoints, and the
-//! rollback of a failed step (the step works on a copy of the particles).
+//! rollback of a failed step (the step makes its new `k`, `eps` and `nu_T` beside the old ones
+//! and commits them with the rest of the new state).
 
 use crate::math::{Matrix, Real, Vector};
 use crate::mdbc::Boundary;

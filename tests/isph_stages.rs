@@ -237,6 +237,56 @@ fn a_failed_step_leaves_the_state_as_it_was() {
     ));
 }
 
+/// A step that fails after its PPE solve (a time step so long that the fluid leaves the tank),
+/// on a step that reorders the fluid by cell and from a state no longer in cell order, with the
+/// k-epsilon model on, leaves every field as it was, bit for bit; the steps after it are those
+/// of a run that never tried it.
+#[test]
+fn a_step_failing_after_its_solve_on_a_reordering_step_changes_nothing() {
+    let params = Parameters {
+        dx: 0.02,
+        turbulence: mdbc_isph::params::Turbulence::KEpsilon,
+        remove_escaped_fluid: false,
+        ..Parameters::default()
+    };
+    let interval = params.reorder_interval;
+    assert!(interval > 1);
+    let mut tried = Solver::new(params.clone(), &presets::lobovsky_tank()).expect("valid");
+    let mut straight = Solver::new(params, &presets::lobovsky_tank()).expect("valid");
+    for _ in 0..interval {
+        tried.step().expect("step");
+        straight.step().expect("step");
+    }
+    let ids = |s: &Solver| s.particles().id.clone();
+    let (before, turbulence, order) = (tried.fields(), tried.turbulence_fields(), ids(&tried));
+    let err = tried
+        .step_with(5.0)
+        .expect_err("5 s throws the fluid out of the tank");
+    assert!(
+        matches!(
+            err,
+            mdbc_isph::StepError::LeftDomain { .. } | mdbc_isph::StepError::NonFinite { .. }
+        ),
+        "a failure after the solve, not {err}"
+    );
+    assert_eq!(tried.fields(), before);
+    assert_eq!(tried.turbulence_fields(), turbulence);
+    assert_eq!(ids(&tried), order, "the reordering is undone");
+    assert_eq!(tried.steps(), interval as u64);
+    for _ in 0..2 {
+        tried.step().expect("step");
+        straight.step().expect("step");
+    }
+    assert_ne!(
+        ids(&straight),
+        order,
+        "the step after the state reorders the fluid"
+    );
+    assert_eq!(tried.fields(), straight.fields());
+    assert_eq!(tried.turbulence_fields(), straight.turbulence_fields());
+    assert_eq!(tried.time(), straight.time());
+}
+
 #[test]
 fn parameters_are_validated() {
     let bad = [

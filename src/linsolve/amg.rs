@@ -83,7 +83,7 @@ const FREE: u32 = u32::MAX;
 ///
 /// Every column index is less than `ncols`: [`Rows::row_dot`] reads the vector at them
 /// unchecked. The two constructors keep it: [`build_blocks`] files each column through a marker
-/// of `ncols` entries (which panics on a larger one) and [`Csr::transpose`] stores row numbers.
+/// of `ncols` entries (which panics on a larger one) and [`transpose_rows`] stores row numbers.
 #[derive(Clone, Debug, Default)]
 struct Csr {
     nrows: usize,
@@ -117,33 +117,46 @@ impl Csr {
 
     /// The transpose, columns of each row in increasing order.
     fn transpose(&self) -> Csr {
-        let mut count = vec![0usize; self.ncols + 1];
-        for &c in &self.indices {
+        transpose_rows(self.nrows, self.ncols, |i| self.row(i))
+    }
+}
+
+/// The transpose of the `nrows x ncols` matrix whose row `i` is `row(i)` (columns, values),
+/// columns of each row of the result in increasing order.
+fn transpose_rows<'a>(
+    nrows: usize,
+    ncols: usize,
+    row: impl Fn(usize) -> (&'a [u32], &'a [f64]),
+) -> Csr {
+    let mut count = vec![0usize; ncols + 1];
+    for i in 0..nrows {
+        for &c in row(i).0 {
             count[c as usize + 1] += 1;
         }
-        for k in 0..self.ncols {
-            count[k + 1] += count[k];
+    }
+    for k in 0..ncols {
+        count[k + 1] += count[k];
+    }
+    let nnz = count[ncols];
+    let indptr = count.clone();
+    let mut next = count;
+    let mut indices = vec![0u32; nnz];
+    let mut values = vec![0.0; nnz];
+    for i in 0..nrows {
+        let (cols, vals) = row(i);
+        for (&c, &v) in cols.iter().zip(vals) {
+            let p = next[c as usize];
+            indices[p] = i as u32;
+            values[p] = v;
+            next[c as usize] += 1;
         }
-        let indptr = count.clone();
-        let mut next = count;
-        let mut indices = vec![0u32; self.nnz()];
-        let mut values = vec![0.0; self.nnz()];
-        for i in 0..self.nrows {
-            let (cols, vals) = self.row(i);
-            for (&c, &v) in cols.iter().zip(vals) {
-                let p = next[c as usize];
-                indices[p] = i as u32;
-                values[p] = v;
-                next[c as usize] += 1;
-            }
-        }
-        Csr {
-            nrows: self.ncols,
-            ncols: self.nrows,
-            indptr,
-            indices,
-            values,
-        }
+    }
+    Csr {
+        nrows: ncols,
+        ncols: nrows,
+        indptr,
+        indices,
+        values,
     }
 }
 
@@ -467,8 +480,13 @@ struct Level {
     scaled_inv_diag: Vec<f64>,
     /// Spectral-radius estimate of `D^-1 A` (`omega = 4 / (3 rho)`).
     rho: f64,
-    /// Prolongation from the next coarser level (`n x n_coarse`); empty on the coarsest level.
+    /// Prolongation from the next coarser level (`n x n_coarse`); empty on the coarsest level,
+    /// and on the finest level of a kept hierarchy, which reads it through `p_rows`.
     p: Csr,
+    /// On the finest level of a kept hierarchy ([`Amg::setup_keyed`]; otherwise empty): row `i`
+    /// of the prolongation is row `p_rows[i]` of the kept one ([`Frozen::p`]), none for
+    /// [`FREE`]. The prolongator is held once, not copied for every system it serves.
+    p_rows: Vec<u32>,
     /// Restriction to the next coarser level (`P^T`).
     r: Csr,
 }
@@ -509,7 +527,7 @@ pub struct Amg {
 }
 
 /// A hierarchy kept for later systems by [`Amg::setup_keyed`]: its coarse levels serve them
-/// unchanged, its finest prolongator is re-indexed to their rows by key.
+/// unchanged, its finest prolongator is read by their rows through the key map.
 #[derive(Clone, Debug)]
 struct Frozen {
     /// Row of the built-for matrix of every key, [`FREE`] for a key it did not have.
@@ -641,7 +659,7 @@ impl Amg {
         }
         self.setup_csr(a)?;
         if self.reuse_limit > 1 && self.levels.len() > 1 {
-            self.frozen = freeze(keys, &self.levels[0]);
+            self.frozen = freeze(keys, &mut self.levels[0]);
         }
         Ok(true)
     }
@@ -672,17 +690,12 @@ impl Amg {
         // is 1 up to rounding, and the kept spectral radius damps the smoother.
         let (inv_diag, _) = inverse_diagonal(&Scaled { a, scale: &inv }, 0)?;
         let omega = 4.0 / (3.0 * frozen.rho);
-        let n_coarse = frozen.p.ncols;
+        let p_rows: Vec<u32> = keys.iter().map(|&k| known(k).unwrap_or(FREE)).collect();
         let kept = &frozen.p;
-        let p = build_rows(a.nrows, n_coarse, |i, acc| {
-            if let Some(r) = known(keys[i]) {
-                let (cols, vals) = kept.row(r as usize);
-                for (&c, &v) in cols.iter().zip(vals) {
-                    acc.add(c, v);
-                }
-            }
+        let r = transpose_rows(a.nrows, kept.ncols, |i| match p_rows[i] {
+            FREE => (&[], &[]),
+            row => kept.row(row as usize),
         });
-        let r = p.transpose();
         frozen.served += 1;
         self.row_scale = inv;
         self.levels[0] = Level {
@@ -695,7 +708,8 @@ impl Amg {
             nnz: a.indices.len(),
             scaled_inv_diag: inv_diag.iter().map(|d| omega * d).collect(),
             rho: frozen.rho,
-            p,
+            p: Csr::default(),
+            p_rows,
             r,
         };
         Ok(true)
@@ -772,6 +786,7 @@ impl Amg {
                 scaled_inv_diag,
                 rho,
                 p: Csr::default(),
+                p_rows: Vec::new(),
                 r: Csr::default(),
             });
             return Ok(None);
@@ -786,6 +801,7 @@ impl Amg {
             scaled_inv_diag,
             rho,
             p,
+            p_rows: Vec::new(),
             r,
         });
         Ok(Some(coarse))
@@ -936,7 +952,12 @@ impl Amg {
         self.cycle(l + 1, w, fine);
         {
             let (lo, hi) = w.x.split_at_mut(l + 1);
-            level.p.mul_vec_add(&hi[0], &mut lo[l]);
+            match &self.frozen {
+                Some(frozen) if !level.p_rows.is_empty() => {
+                    prolong_by_rows(&frozen.p, &level.p_rows, &hi[0], &mut lo[l]);
+                }
+                _ => level.p.mul_vec_add(&hi[0], &mut lo[l]),
+            }
         }
         for _ in 0..self.post_sweeps {
             jacobi_sweep(level, a, &mut w.x[l], &w.b[l], &mut w.t[l]);
@@ -951,6 +972,20 @@ fn par_rows<T: Send>(v: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
     } else {
         super::team::chunks_mut(v, CHUNK_ROWS, f);
     }
+}
+
+/// `x += P xc` for the prolongation whose row `i` is row `rows[i]` of `kept` (none for
+/// [`FREE`]): bit for bit the product with those rows copied out.
+fn prolong_by_rows(kept: &Csr, rows: &[u32], xc: &[f64], x: &mut [f64]) {
+    par_rows(x, |first, out| {
+        for (k, xi) in out.iter_mut().enumerate() {
+            let s = match rows[first + k] {
+                FREE => 0.0,
+                r => kept.row_dot(r as usize, xc),
+            };
+            *xi += s;
+        }
+    });
 }
 
 /// One damped Jacobi sweep `x += omega D^-1 (b - A x)`; `t` is scratch.
@@ -1182,8 +1217,9 @@ fn coarse_lu<M: Rows>(a: &M, depth: usize) -> Result<CoarseLu, SolveError> {
 }
 
 /// What [`Amg::setup_keyed`] keeps of a hierarchy built for rows named `keys` with finest level
-/// `fine`; `None` (nothing kept) for keys given twice or too large to index densely.
-fn freeze(keys: &[u32], fine: &Level) -> Option<Frozen> {
+/// `fine`, whose prolongator it takes (`fine` then reads it through its `p_rows`); `None`
+/// (nothing kept, `fine` unchanged) for keys given twice or too large to index densely.
+fn freeze(keys: &[u32], fine: &mut Level) -> Option<Frozen> {
     let max = keys.iter().copied().max().unwrap_or(0) as usize;
     if max > 4 * keys.len() + 1024 {
         return None;
@@ -1195,9 +1231,12 @@ fn freeze(keys: &[u32], fine: &Level) -> Option<Frozen> {
         }
         row_of_key[k as usize] = i as u32;
     }
+    // The finest level reads its prolongator from the kept one from now on, as the levels of
+    // the systems it will serve do.
+    fine.p_rows = (0..fine.p.nrows as u32).collect();
     Some(Frozen {
         row_of_key,
-        p: fine.p.clone(),
+        p: std::mem::take(&mut fine.p),
         rho: fine.rho,
         served: 1,
         first_iterations: None,
