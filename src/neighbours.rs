@@ -108,13 +108,13 @@ const CHUNK_POINTS: usize = 256;
 ///
 /// For pair `k` of point `i`: `j[k]` the neighbour, `w[k] = W(|x_i - r_j|)`; [`Pairs::rij`],
 /// [`Pairs::r`] and [`Pairs::gw`] give `x_i - r_j`, its length and `grad_i W`, computed from the
-/// points and positions as they were when the list was built (kept in it) and, for `grad_i W`,
-/// the kernel (kept too). A pair takes 12 bytes (4 + 8), or 4 without the kernel values
-/// ([`Pairs::build_gradients`], for the fluid particles' list, the largest of a step, whose
-/// kernel values only the kernel sums need: `W(r)` gives them bit for bit); the list adds 16
-/// bytes per point and per particle for the copies of their positions.
+/// points and positions the list was built from (which it borrows, so they cannot change
+/// while it lives) and, for `grad_i W`, the kernel (kept). A pair takes 12 bytes (4 + 8), or 4
+/// without the kernel values ([`Pairs::build_gradients`], for the fluid particles' list, the
+/// largest of a step, whose kernel values only the kernel sums need: `W(r)` gives them bit for
+/// bit), and a point 8 bytes of offset.
 #[derive(Clone, Debug, Default)]
-pub struct Pairs<K: Kernel + Clone = WendlandC2> {
+pub struct Pairs<'a, K: Kernel + Clone = WendlandC2> {
     /// `offsets[i]..offsets[i + 1]` are the pairs of point `i`.
     pub offsets: Vec<usize>,
     /// Neighbour particle index.
@@ -123,13 +123,13 @@ pub struct Pairs<K: Kernel + Clone = WendlandC2> {
     pub w: Vec<Real>,
     /// The kernel the list was built with.
     kernel: K,
-    /// The query points `x_i` as built.
-    points: Vec<Vector>,
-    /// The particle positions `r_j` as built.
-    positions: Vec<Vector>,
+    /// The query points `x_i`.
+    points: &'a [Vector],
+    /// The particle positions `r_j`.
+    positions: &'a [Vector],
 }
 
-impl<K: Kernel + Clone> Pairs<K> {
+impl<'a, K: Kernel + Clone> Pairs<'a, K> {
     /// Number of query points.
     pub fn len(&self) -> usize {
         self.offsets.len().saturating_sub(1)
@@ -174,8 +174,8 @@ impl<K: Kernel + Clone> Pairs<K> {
     /// itself, inactive dummies, or whole kinds). Pairs are ordered by particle index, so the
     /// lists do not depend on the thread count.
     pub fn build(
-        points: &[Vector],
-        positions: &[Vector],
+        points: &'a [Vector],
+        positions: &'a [Vector],
         grid: &CellGrid,
         kernel: &K,
         accept: impl Fn(usize, usize) -> bool + Sync,
@@ -186,8 +186,8 @@ impl<K: Kernel + Clone> Pairs<K> {
     /// As [`Pairs::build`] without the kernel values: [`Pairs::w`] is left empty, which saves
     /// 8 of a pair's 12 bytes.
     pub fn build_gradients(
-        points: &[Vector],
-        positions: &[Vector],
+        points: &'a [Vector],
+        positions: &'a [Vector],
         grid: &CellGrid,
         kernel: &K,
         accept: impl Fn(usize, usize) -> bool + Sync,
@@ -202,8 +202,8 @@ impl<K: Kernel + Clone> Pairs<K> {
     }
 
     fn build_with(
-        points: &[Vector],
-        positions: &[Vector],
+        points: &'a [Vector],
+        positions: &'a [Vector],
         grid: &CellGrid,
         kernel: &K,
         accept: impl Fn(usize, usize) -> bool + Sync,
@@ -247,8 +247,8 @@ impl<K: Kernel + Clone> Pairs<K> {
             j: Vec::with_capacity(total),
             w: Vec::new(),
             kernel: kernel.clone(),
-            points: points.to_vec(),
-            positions: positions.to_vec(),
+            points,
+            positions,
         };
         for (_, js) in &lists {
             out.j.extend_from_slice(js);
@@ -273,7 +273,7 @@ impl<K: Kernel + Clone> Pairs<K> {
             for i in base..end {
                 let x = points[i];
                 for k in offsets[i] - first..offsets[i + 1] - first {
-                    // The same difference as `Pairs::rij` forms from the kept copies.
+                    // The same difference as `Pairs::rij` forms.
                     let d = x - positions[js[k] as usize];
                     w[k] = kernel.w(d.norm_squared().sqrt());
                 }

@@ -31,7 +31,7 @@ pub struct PpeSystem {
 /// Inputs of the fluid rows.
 pub struct FluidRowInputs<'a> {
     /// Pairs of the fluid particles (fluid and active dummy neighbours).
-    pub pairs: &'a Pairs,
+    pub pairs: &'a Pairs<'a>,
     /// Kernel correction of each fluid particle.
     pub correction: &'a [Matrix],
     /// Free-surface flags.
@@ -53,7 +53,7 @@ pub struct DummyRowInputs<'a> {
     /// Wall data.
     pub boundary: &'a Boundary,
     /// Pairs of the mirror points (fluid and active dummies, the dummy itself included).
-    pub pairs: &'a Pairs,
+    pub pairs: &'a Pairs<'a>,
     /// Extrapolation weight of each mirror pair.
     pub weights: &'a [Real],
     /// Predicted edge-point velocities.

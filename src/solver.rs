@@ -216,10 +216,11 @@ fn on_pool_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
-/// Neighbour data and operator values at the start of a step.
-struct Snapshot {
+/// Neighbour data and operator values at the start of a step; the pair list reads the
+/// positions of the particles it was made from.
+struct Snapshot<'a> {
     grid: CellGrid,
-    pairs: Pairs,
+    pairs: Pairs<'a>,
     kernel_sum: Vec<Real>,
     correction: Vec<Matrix>,
     free_surface: Vec<bool>,
@@ -349,10 +350,16 @@ impl Solver {
         };
         let mut boundary = solver.boundary.clone();
         let snap = solver.snapshot(&solver.particles, &mut boundary, &mut StageTimes::default());
+        let Snapshot {
+            kernel_sum,
+            surface_distance,
+            free_surface,
+            ..
+        } = snap;
         solver.boundary = boundary;
-        solver.particles.kernel_sum_ref = snap.kernel_sum.clone();
-        solver.particles.surface_distance_ref = snap.surface_distance.clone();
-        solver.particles.free_surface = snap.free_surface.clone();
+        solver.particles.kernel_sum_ref = kernel_sum;
+        solver.particles.surface_distance_ref = surface_distance;
+        solver.particles.free_surface = free_surface;
         Ok(solver)
     }
 
@@ -668,12 +675,12 @@ impl Solver {
     }
 
     /// Neighbour search, wall activity, kernel sums, correction and free surface of a state.
-    fn snapshot(
+    fn snapshot<'a>(
         &self,
-        particles: &Particles,
+        particles: &'a Particles,
         boundary: &mut Boundary,
         times: &mut StageTimes,
-    ) -> Snapshot {
+    ) -> Snapshot<'a> {
         let mut lap = Lap::start();
         let nf = particles.n_fluid;
         let volume = self.params.dx * self.params.dx;
@@ -757,10 +764,11 @@ impl Solver {
     }
 
     /// One step from `self.particles` (and `boundary`, a copy of the solver's, which it moves
-    /// on): the particles after the step, the report, the new maximum speed and acceleration. The state is read, not copied, up to the end of the
-    /// PPE solve, the step's peak of memory; the new state is built after it. The only change
-    /// made to `self.particles` is the reordering of the fluid every `reorder_interval` steps,
-    /// which a failed step undoes (a permutation, so bit for bit).
+    /// on): the particles after the step, the report, the new maximum speed and acceleration.
+    /// The state is read, not copied, up to the end of the PPE solve, the step's peak of
+    /// memory; the new state is built after it. The only change made to `self.particles` is the
+    /// reordering of the fluid every `reorder_interval` steps, which a failed step undoes (a
+    /// permutation, so bit for bit).
     fn advance(
         &mut self,
         boundary: &mut Boundary,
@@ -993,6 +1001,17 @@ impl Solver {
         // The first pass assembles the system; each later one drops the rows and columns of the
         // particles the pass before found in tension from it (`PpeSystem::pin_to_zero`, the
         // system an assembly with them on the free surface gives, bit for bit).
+        //
+        // What the assembly does not read goes before it, the step's peak of memory (the system
+        // is made beside the lists and fields it reads, with the preconditioner and Krylov
+        // vectors of the last solve kept): the velocity fields v^n and v* with their dummy and
+        // mirror values, the edge lists, the cell grid, the kernel sums, the wall distances.
+        drop((v_mirror, v_n, v_star, v_star_mirror, v_old, edge_pairs));
+        drop((
+            std::mem::take(&mut snap.grid),
+            std::mem::take(&mut snap.kernel_sum),
+            std::mem::take(&mut snap.wall_distance),
+        ));
         let first = ppe::assemble(
             nf,
             &ppe::FluidRowInputs {
@@ -1015,24 +1034,9 @@ impl Solver {
             dt,
         )
         .map_err(|reason| StepError::Assembly { time, reason })?;
-        // What only the predictor, the wall velocities and the assembly read goes before the
-        // solve, the step's peak of memory (the system, its preconditioner and the Krylov
-        // vectors): the mirror and edge lists with their copies of the positions, the velocity
-        // fields v^n and v* with their dummy and mirror values, the source terms, the cell grid.
-        drop((
-            mirror_pairs,
-            edge_pairs,
-            weights,
-            v_edge,
-            div_v,
-            volume_error,
-        ));
-        drop((v_mirror, v_n, v_star, v_star_mirror, v_old));
-        drop((
-            std::mem::take(&mut snap.grid),
-            std::mem::take(&mut snap.kernel_sum),
-            std::mem::take(&mut snap.wall_distance),
-        ));
+        // What only the assembly read goes before the solve: the mirror lists and weights, the
+        // edge velocities, the source terms.
+        drop((mirror_pairs, weights, v_edge, div_v, volume_error));
         times.assembly += lap.split();
         let mut system = first;
         let mut warm = particles.pressure.clone();

@@ -160,9 +160,9 @@ impl EddyViscosity for EddyField {
 /// What the k-epsilon stage reads.
 pub struct Inputs<'a> {
     /// Pairs of the fluid particles (fluid and active dummies).
-    pub pairs: &'a Pairs,
+    pub pairs: &'a Pairs<'a>,
     /// Pairs of the mirror points (dummy `k` is query point `k`).
-    pub mirror_pairs: &'a Pairs,
+    pub mirror_pairs: &'a Pairs<'a>,
     /// Kernel-gradient correction matrices of the fluid particles.
     pub correction: &'a [Matrix],
     /// Velocities `v^n`: fluid, then the dummies' wall-condition velocities.

@@ -8,9 +8,9 @@ use mdbc_isph::{Parameters, Solver, Vector};
 
 const DX: f64 = 0.01;
 
-/// Fluid and dummy positions of a still tank 0.3 m wide with 0.2 m of water, and the fluid
-/// particles' neighbour lists over both kinds.
-fn tank() -> (Vec<Vector>, usize, Pairs, WendlandC2) {
+/// Fluid and dummy positions of a still tank 0.3 m wide with 0.2 m of water, and the number
+/// of fluid particles; [`tank_pairs`] gives their neighbour lists.
+fn tank() -> (Vec<Vector>, usize, WendlandC2) {
     let g = generate(
         &presets::still_tank(0.3, 0.2, 0.3),
         DX,
@@ -20,15 +20,19 @@ fn tank() -> (Vec<Vector>, usize, Pairs, WendlandC2) {
     let nf = g.fluid.len();
     let mut pos = g.fluid.clone();
     pos.extend(g.dummies.iter().map(|d| d.position));
-    let k = WendlandC2::new(1.3 * DX);
-    let grid = CellGrid::build(&pos, k.support());
-    let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
-    (pos, nf, pairs, k)
+    (pos, nf, WendlandC2::new(1.3 * DX))
+}
+
+/// The fluid particles' neighbour lists over both kinds of the positions of [`tank`].
+fn tank_pairs<'a>(pos: &'a [Vector], nf: usize, k: &WendlandC2) -> Pairs<'a> {
+    let grid = CellGrid::build(pos, k.support());
+    Pairs::build(&pos[..nf], pos, &grid, k, |i, j| i != j)
 }
 
 #[test]
 fn corrected_gradient_reproduces_a_linear_field() {
-    let (pos, nf, pairs, _) = tank();
+    let (pos, nf, k) = tank();
+    let pairs = tank_pairs(&pos, nf, &k);
     let v = DX * DX;
     let operators::Corrections {
         matrices: l,
@@ -60,7 +64,8 @@ fn corrected_gradient_reproduces_a_linear_field() {
 
 #[test]
 fn morris_laplacian_of_a_quadratic_field() {
-    let (pos, nf, pairs, k) = tank();
+    let (pos, nf, k) = tank();
+    let pairs = tank_pairs(&pos, nf, &k);
     let v = DX * DX;
     let eta2 = (0.1 * k.h()).powi(2);
     let f: Vec<f64> = pos.iter().map(|r| r.x * r.x + r.y * r.y).collect();
