@@ -5,7 +5,9 @@
 //! row: particles, steps, the median and mean wall-clock time per step, PPE iterations per step,
 //! and the wall-clock per simulated second next to the paper's (6 h for 3 s on 8 cores); then a
 //! table of the time per stage of the step (`Solver::stage_times`), and the peak resident set
-//! (VmHWM of /proc/self/status, Linux) per particle. `--steps N` stops after N steps (for the
+//! (VmHWM of /proc/self/status, Linux) per particle, with every block of 1 MiB or more mapped
+//! as in the command-line tool (`mdbc_isph::memory`; `--default-malloc` keeps glibc's
+//! defaults). `--steps N` stops after N steps (for the
 //! finest resolutions of a scaling study); `--amg-reuse N` sets `Parameters::ppe_amg_reuse`,
 //! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
 //! shipped case file instead of rest (the checkpoint's parameters, its preconditioner among
@@ -29,6 +31,11 @@ fn arg(args: &[String], name: &str) -> Option<String> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    // As the command-line tool: large arrays mapped (src/memory.rs), unless the environment
+    // sets glibc's threshold or `--default-malloc` asks for glibc's defaults.
+    let mapped = !args.iter().any(|a| a == "--default-malloc")
+        && std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_none()
+        && mdbc_isph::memory::map_large_allocations();
     let dx_arg: Option<f64> = arg(&args, "--dx").map(|s| {
         s.parse()
             .unwrap_or_else(|_| panic!("--dx {s:?}: expected a length in m"))
@@ -197,9 +204,14 @@ fn main() {
     if let Some(kib) = peak_rss_kib() {
         println!();
         println!(
-            "peak resident set {:.1} MiB: {:.0} bytes per particle (fluid and dummies)",
+            "peak resident set {:.1} MiB: {:.0} bytes per particle (fluid and dummies); {}",
             kib as f64 / 1024.0,
-            1024.0 * kib as f64 / particles
+            1024.0 * kib as f64 / particles,
+            if mapped {
+                "blocks of 1 MiB or more mapped"
+            } else {
+                "the allocator's own settings"
+            }
         );
     }
     if let Some(e) = failure {

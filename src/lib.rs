@@ -16,6 +16,7 @@ pub mod kernel;
 pub mod linsolve;
 pub mod math;
 pub mod mdbc;
+pub mod memory;
 pub mod neighbours;
 pub mod operators;
 pub mod output;
