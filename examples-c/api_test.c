@@ -112,6 +112,12 @@ static void test_version_and_sizes(void) {
              (unsigned)patch);
     CHECK(strcmp(mdbc_version_string(), expected) == 0);
     CHECK(mdbc_step_report_size() == sizeof(MdbcStepReport));
+    {
+        /* 1 with glibc's malloc; 0 where another allocator answers (the sanitisers' builds of
+           this test replace malloc, and glibc's mallopt with it). */
+        int32_t mapped = mdbc_map_large_allocations();
+        CHECK(mapped == 0 || mapped == 1);
+    }
     CHECK(mdbc_params_size() == sizeof(MdbcParams));
 }
 

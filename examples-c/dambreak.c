@@ -55,6 +55,11 @@ int main(void) {
         return 1;
     }
     printf("mdbc_isph %s\n", mdbc_version_string());
+    /* The solver's large arrays go back to the system when a step frees them (glibc; a
+       process-wide setting, so the host's choice). */
+    if (!mdbc_map_large_allocations()) {
+        fprintf(stderr, "dambreak: the allocator keeps its own settings\n");
+    }
 
     CHECK(mdbc_params_init(&params));
     params.dx = 0.02;

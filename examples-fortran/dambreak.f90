@@ -24,6 +24,11 @@ program dambreak
 
   call mdbc_version(major, minor, patch, version)
   write (output_unit, '(a)') 'mdbc_isph '//version
+  ! The solver's large arrays go back to the system when a step frees them (glibc; a
+  ! process-wide setting, so the host's choice).
+  if (.not. mdbc_map_large_allocations()) then
+    write (error_unit, '(a)') 'dambreak: the allocator keeps its own settings'
+  end if
 
   params = mdbc_default_params()
   params%dx = 0.02_c_double

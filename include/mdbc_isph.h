@@ -558,6 +558,16 @@ MdbcStatus mdbc_version(uint32_t *major_out, uint32_t *minor_out, uint32_t *patc
 const char *mdbc_version_string(void);
 
 /**
+ * Asks the C library's allocator to give every block of 1 MiB or more a mapping of its own,
+ * returned to the system when freed (glibc only; see `mdbc_isph::memory`): the solver's large
+ * arrays then leave the resident set as soon as a step lets go of them. It acts on the whole
+ * process, so the library never does it by itself; call it once at start-up, or set
+ * `MALLOC_MMAP_THRESHOLD_=1048576` in the environment. Returns 1 when the setting was made,
+ * 0 otherwise (another C library).
+ */
+int32_t mdbc_map_large_allocations(void);
+
+/**
  * `sizeof(MdbcStepReport)` as the library was built, to check a binding's layout against.
  */
 size_t mdbc_step_report_size(void);

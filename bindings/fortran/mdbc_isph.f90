@@ -17,6 +17,7 @@ module mdbc_isph
 
   public :: mdbc_params_t, mdbc_step_report_t, mdbc_geometry, mdbc_solver
   public :: mdbc_default_params, mdbc_version, mdbc_status_name, mdbc_last_error
+  public :: mdbc_map_large_allocations
 
   !> Status codes (the numbers of MdbcStatus in the C header).
   integer(c_int32_t), parameter, public :: MDBC_STATUS_OK = 0
@@ -184,6 +185,11 @@ module mdbc_isph
     pure integer(c_size_t) function c_params_size() bind(c, name="mdbc_params_size")
       import :: c_size_t
     end function c_params_size
+
+    integer(c_int32_t) function c_map_large_allocations() &
+        bind(c, name="mdbc_map_large_allocations")
+      import :: c_int32_t
+    end function c_map_large_allocations
 
     pure integer(c_size_t) function c_step_report_size() bind(c, name="mdbc_step_report_size")
       import :: c_size_t
@@ -445,6 +451,13 @@ contains
     patch = int(c)
     if (present(text)) text = c_f_string(c_version_string())
   end subroutine mdbc_version
+
+  !> Asks the C library's allocator (glibc) to map every block of 1 MiB or more on its own, so
+  !> that the solver's large arrays go back to the system when a step frees them; process-wide,
+  !> call once at start-up. True when the setting was made.
+  logical function mdbc_map_large_allocations()
+    mdbc_map_large_allocations = c_map_large_allocations() == 1
+  end function mdbc_map_large_allocations
 
   !> Reports the status of a library call: into stat and errmsg (with the library's message)
   !> when stat is present, else stops on a failure.

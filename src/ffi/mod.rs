@@ -91,6 +91,17 @@ pub extern "C" fn mdbc_version_string() -> *const c_char {
     VERSION.as_ptr().cast()
 }
 
+/// Asks the C library's allocator to give every block of 1 MiB or more a mapping of its own,
+/// returned to the system when freed (glibc only; see `mdbc_isph::memory`): the solver's large
+/// arrays then leave the resident set as soon as a step lets go of them. It acts on the whole
+/// process, so the library never does it by itself; call it once at start-up, or set
+/// `MALLOC_MMAP_THRESHOLD_=1048576` in the environment. Returns 1 when the setting was made,
+/// 0 otherwise (another C library).
+#[no_mangle]
+pub extern "C" fn mdbc_map_large_allocations() -> i32 {
+    i32::from(crate::memory::map_large_allocations())
+}
+
 /// `sizeof(MdbcStepReport)` as the library was built, to check a binding's layout against.
 #[no_mangle]
 pub extern "C" fn mdbc_step_report_size() -> usize {
