@@ -152,7 +152,7 @@ pub trait LinearSolver: Send {
 /// - `"native"`: the [`BiCgStab`] that [`Solver`](crate::Solver) builds by default, with
 ///   `params.ppe_tolerance`, `params.ppe_max_iterations` and `params.ppe_preconditioner`.
 ///   `options` must be empty (or blank): the native solver takes no options string.
-/// - `"petsc"`: the PETSc KSP backend ([`petsc::PetscKsp`], BiCGS with ILU by default) with the
+/// - `"petsc"`: the PETSc KSP backend (`petsc::PetscKsp`, BCGS with ILU by default) with the
 ///   same tolerance and iteration limit, and `options` as PETSc command-line options (for
 ///   example `"-ksp_type gmres -pc_type gamg"`), applied under a private prefix so the host's
 ///   own PETSc options are untouched. Available only in builds with the `petsc` Cargo feature.
