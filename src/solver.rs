@@ -1097,13 +1097,29 @@ impl Solver {
         );
         let ppe_unknowns = x.len();
         drop((system, x));
-        // The new state, made after the solve: the particles as they were, with what the step
-        // has found so far.
-        let mut particles = particles.clone();
-        particles.free_surface = snap.free_surface.clone();
-        if let Some((k, eps, nu_t)) = turbulence_new {
-            (particles.k, particles.eps, particles.nu_t) = (k, eps, nu_t);
-        }
+        // The new state, made after the solve: the particles as they were, with the pressure,
+        // free surface and turbulence fields the step has found (the stages below move the
+        // particles and set their velocities).
+        let (k, eps, nu_t) = turbulence_new.unwrap_or_else(|| {
+            (
+                particles.k.clone(),
+                particles.eps.clone(),
+                particles.nu_t.clone(),
+            )
+        });
+        let mut particles = Particles {
+            n_fluid: nf,
+            position: particles.position.clone(),
+            velocity: particles.velocity.clone(),
+            pressure: p_new,
+            id: particles.id.clone(),
+            free_surface: std::mem::take(&mut snap.free_surface),
+            kernel_sum_ref: particles.kernel_sum_ref.clone(),
+            surface_distance_ref: particles.surface_distance_ref.clone(),
+            k,
+            eps,
+            nu_t,
+        };
 
         times.assembly += lap.split();
 
@@ -1112,7 +1128,7 @@ impl Solver {
             pairs,
             &snap.correction,
             &v_star_fluid,
-            &p_new,
+            &particles.pressure,
             prm.rho,
             volume,
             dt,
@@ -1121,7 +1137,6 @@ impl Solver {
         corrector::advance_positions(&mut particles.position[..nf], &v_new, &v_old, dt);
         particles.velocity[..nf].copy_from_slice(&v_new);
         particles.velocity[nf..].copy_from_slice(&v_dummy);
-        particles.pressure = p_new;
 
         // 10b. Wall guard: a fluid particle closer to a wall than 0.4 dx (a particle at rest sits at
         // dx / 2, so a guard at exactly dx / 2 would act on still water) and still
