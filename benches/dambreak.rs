@@ -12,8 +12,9 @@
 //! `--ilu-blocks N` `Parameters::ppe_ilu_blocks`; `--from FILE` starts from a checkpoint of the
 //! shipped case file instead of rest (the checkpoint's parameters, its preconditioner among
 //! them, with `--precond`, `--amg-reuse` and `--ilu-blocks` applied where given; `--t-end` is
-//! the end of the window, 0.2 s after the checkpoint by default, `--dx` is ignored). `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam
-//! break: its geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
+//! the end of the window, 0.2 s after the checkpoint by default, `--dx` is ignored).
+//! `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam break: its
+//! geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
 //! `--ilu-blocks` applied where given; a case with moving walls is refused, because this bench
 //! does not drive them.
 
@@ -33,9 +34,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     // As the command-line tool: large arrays mapped (src/memory.rs), unless the environment
     // sets glibc's threshold or `--default-malloc` asks for glibc's defaults.
-    let mapped = !args.iter().any(|a| a == "--default-malloc")
-        && std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_none()
-        && mdbc_isph::memory::map_large_allocations();
+    let mapped =
+        !args.iter().any(|a| a == "--default-malloc") && mdbc_isph::memory::map_large_allocations();
     let dx_arg: Option<f64> = arg(&args, "--dx").map(|s| {
         s.parse()
             .unwrap_or_else(|_| panic!("--dx {s:?}: expected a length in m"))

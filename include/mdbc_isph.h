@@ -562,8 +562,9 @@ const char *mdbc_version_string(void);
  * returned to the system when freed (glibc only; see `mdbc_isph::memory`): the solver's large
  * arrays then leave the resident set as soon as a step lets go of them. It acts on the whole
  * process, so the library never does it by itself; call it once at start-up, or set
- * `MALLOC_MMAP_THRESHOLD_=1048576` in the environment. Returns 1 when the setting was made,
- * 0 otherwise (another C library).
+ * `MALLOC_MMAP_THRESHOLD_=1048576` in the environment (which this then leaves as it is).
+ * Returns 1 when the setting was made, 0 otherwise (the environment sets the threshold, or
+ * another C library).
  */
 int32_t mdbc_map_large_allocations(void);
 

@@ -17,9 +17,13 @@ pub const LARGE_ALLOCATION: usize = 1 << 20;
 /// `mallopt(M_MMAP_THRESHOLD, ...)`, which also keeps the threshold from rising). It acts on
 /// the whole process, so the library never calls it: the command-line tool and the benchmarks
 /// do at start, and a host program decides for itself (or sets `MALLOC_MMAP_THRESHOLD_=1048576`
-/// in its environment). Returns whether the setting was made; with other C libraries nothing
-/// is done.
+/// in its environment). When the environment sets `MALLOC_MMAP_THRESHOLD_`, glibc has applied
+/// that choice and nothing is done. Returns whether the setting was made; with other C
+/// libraries nothing is done.
 pub fn map_large_allocations() -> bool {
+    if std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_some() {
+        return false;
+    }
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         // SAFETY: mallopt only sets a parameter of the allocator; any value is accepted or

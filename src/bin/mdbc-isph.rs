@@ -103,9 +103,7 @@ enum CliError {
 fn main() -> ExitCode {
     // The step's large arrays each get a mapping of their own, returned to the system when
     // freed (src/memory.rs), unless the environment sets glibc's threshold itself.
-    if std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_none() {
-        mdbc_isph::memory::map_large_allocations();
-    }
+    mdbc_isph::memory::map_large_allocations();
     let mut args = Vec::new();
     for a in std::env::args_os().skip(1) {
         match a.into_string() {
