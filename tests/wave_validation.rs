@@ -137,6 +137,24 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
         let w = r.window.1 - r.window.0;
         let bound = theory.crest_elevation() * theory.period / w;
         assert!(r.mean_level.abs() < bound, "{}: {}", g.name, r.mean_level);
+        // The record is periodic at the fit's period, so the least-squares fit returns the
+        // theory's second harmonic (its Fourier amplitude by a 2,000-point sum over one
+        // period, exact for a trigonometric polynomial of this order) to round-off.
+        let n = 2000;
+        let (mut c2, mut s2) = (0.0, 0.0);
+        for i in 0..n {
+            let t = theory.period * i as f64 / n as f64;
+            let ph = 4.0 * std::f64::consts::PI * i as f64 / n as f64;
+            c2 += theory.elevation(g.x, t) * ph.cos();
+            s2 += theory.elevation(g.x, t) * ph.sin();
+        }
+        let a2 = 2.0 * c2.hypot(s2) / n as f64;
+        assert!(
+            (r.second_harmonic - a2).abs() < 1e-6,
+            "{}: {} vs {a2}",
+            g.name,
+            r.second_harmonic
+        );
         assert!(report.contains(&g.name));
     }
     let (_, _, refl) = s.reflection.as_ref().unwrap();

@@ -2,7 +2,8 @@
 
 use mdbc_isph::case::Case;
 use mdbc_isph::waves::{
-    angular_frequency, piston_stroke, wave_number, PaddleSeries, PistonWaveMaker, G,
+    angular_frequency, madsen_second_order, piston_stroke, stokes_second_harmonic, wave_number,
+    PaddleSeries, PistonWaveMaker, G, MADSEN_URSELL_LIMIT,
 };
 use mdbc_isph::Solver;
 
@@ -101,6 +102,100 @@ fn piston_velocity_is_the_derivative_of_its_displacement() {
         let t = i as f64 * 1e-3;
         assert!(m.displacement(t) >= 0.0, "t = {t}: {}", m.displacement(t));
     }
+}
+
+#[test]
+fn madsen_second_order_by_hand() {
+    // A2 = H^2 / (32 d) (3 cosh kd / sinh^3 kd - 2 / m1), m1 = H / S. By hand for the paper's
+    // second wave train (H = 0.1 m, L = 3 m, d = 0.5 m): kd = 1.04720, cosh = 1.60029,
+    // sinh = 1.24937, 3 cosh / sinh^3 = 2.46178; cosh 2kd = 4.12184, sinh 2kd = 3.99869,
+    // m1 = 2 (4.12184 - 1) / (3.99869 + 2.09440) = 1.02471, 2 / m1 = 1.95176;
+    // A2 = 0.01 / 16 x 0.51002 = 3.1876e-4 m. For the first (H = 0.05 m, L = 1.5 m):
+    // kd = 2.09440, 3 cosh / sinh^3 = 0.19340, m1 = 1.72149, 2 / m1 = 1.16178,
+    // A2 = 0.0025 / 16 x (-0.96838) = -1.5131e-4 m (deeper water: the opposite phase).
+    let cases = [
+        (
+            PistonWaveMaker::from_wavelength(0.1, 3.0, 0.5, 0.0, G).unwrap(),
+            3.1876e-4,
+        ),
+        (
+            PistonWaveMaker::from_wavelength(0.05, 1.5, 0.5, 0.0, G).unwrap(),
+            -1.5131e-4,
+        ),
+    ];
+    for (m, by_hand) in cases {
+        let a2 = madsen_second_order(m.height, m.k, m.depth);
+        // Five digits by hand.
+        assert!((a2 / by_hand - 1.0).abs() < 2e-4, "{a2} vs {by_hand}");
+        let second = m.with_second_order().unwrap();
+        assert_eq!(second.second_order, a2);
+        assert_eq!((second.stroke, second.k), (m.stroke, m.k));
+        assert_eq!(m.second_order, 0.0);
+    }
+}
+
+#[test]
+fn second_order_limits_and_validity() {
+    // Shallow water (kd -> 0): 3 cosh / sinh^3 ~ 3 / (kd)^3 dominates 2 / m1 ~ 2 / (kd), so
+    // A2 -> 3 H^2 / (32 k^3 d^4). Deep water: the first term vanishes and m1 -> 2, so
+    // A2 -> -H^2 / (32 d), itself vanishing as 1 / d.
+    let (h, k, d): (f64, f64, f64) = (0.01, 0.01, 1.0);
+    let shallow = 3.0 * h * h / (32.0 * k.powi(3) * d.powi(4));
+    assert!((madsen_second_order(h, k, d) / shallow - 1.0).abs() < 1e-3);
+    let deep = madsen_second_order(0.1, 2.0, 20.0);
+    assert!((deep / (-0.01 / 640.0) - 1.0).abs() < 1e-9, "{deep}");
+    // Stokes's bound harmonic: deep water k H^2 / 8; the paper's second train (kd = 1.0472) by
+    // hand: k H^2 / 16 = 1.30900e-3, cosh kd (2 + cosh 2kd) / sinh^3 kd = 1.60029 x 6.12184 /
+    // 1.95015 = 5.02355, a2 = 6.5758e-3 m (the 6.6 mm bound of docs/VALIDATION.md).
+    assert!((stokes_second_harmonic(0.1, 2.0, 20.0) / (2.0 * 0.01 / 8.0) - 1.0).abs() < 1e-12);
+    let m = PistonWaveMaker::from_wavelength(0.1, 3.0, 0.5, 0.0, G).unwrap();
+    assert!((stokes_second_harmonic(m.height, m.k, m.depth) / 6.5758e-3 - 1.0).abs() < 2e-4);
+    // Madsen's theory needs H L^2 / d^3 < 8 pi^2 / 3 = 26.32: 0.1 x 9 / 0.125 = 7.2 passes;
+    // L = 6 m gives 28.8 and is refused with the bound in the message.
+    assert!((MADSEN_URSELL_LIMIT - 26.3189).abs() < 1e-4);
+    let long = PistonWaveMaker::from_wavelength(0.1, 6.0, 0.5, 0.0, G).unwrap();
+    let e = long.with_second_order().unwrap_err().to_string();
+    assert!(e.contains("8 pi^2 / 3") && e.contains("28.80"), "{e}");
+}
+
+#[test]
+fn second_order_paddle_motion_is_consistent() {
+    // The d = 0.266 m breakwater's waves, with a 2.6 s ramp. By hand (T = 1.3 s,
+    // L = 1.8774 m): kd = 0.89024, 3 cosh / sinh^3 = 4.11234, m1 = 0.87961, 2 / m1 = 2.27373,
+    // A2 = 0.01 / (32 x 0.266) x 1.83861 = 2.1600e-3 m.
+    let linear = PistonWaveMaker::from_period(0.1, 1.3, 0.266, 2.6, G).unwrap();
+    let m = linear.with_second_order().unwrap();
+    assert!(
+        (m.second_order / 2.1600e-3 - 1.0).abs() < 2e-4,
+        "{}",
+        m.second_order
+    );
+    // The velocity is the derivative of the displacement through and after the ramp (central
+    // differences, truncation h^2 |x'''| / 6 below 1e-8 m/s at h = 1e-4 s).
+    for t in [0.05, 0.4, 1.3, 2.0, 2.59, 2.61, 3.7, 8.0] {
+        let h = 1e-4;
+        let fd = (m.displacement(t + h) - m.displacement(t - h)) / (2.0 * h);
+        assert!(
+            (fd - m.velocity(t)).abs() < 1e-7,
+            "t = {t}: {fd} vs {}",
+            m.velocity(t)
+        );
+    }
+    // After the ramp the displacement is the linear one less A2 sin(2 omega t).
+    for t in [3.0, 4.321, 7.7] {
+        let extra = m.displacement(t) - linear.displacement(t);
+        let expected = -m.second_order * (2.0 * m.omega * t).sin();
+        assert!((extra - expected).abs() < 1e-15, "t = {t}");
+    }
+    // ... and goes behind its rest position, by at most 4 A2^2 / S (0.16 mm).
+    let back = (0..=13000)
+        .map(|i| m.displacement(3.0 + 1e-4 * i as f64))
+        .fold(f64::INFINITY, f64::min);
+    let bound = 4.0 * m.second_order.powi(2) / m.stroke;
+    assert!(
+        back < 0.0 && -back <= bound * (1.0 + 1e-6),
+        "{back} vs {bound}"
+    );
 }
 
 #[test]
@@ -203,6 +298,16 @@ fn bad_piston_and_paddle_inputs_name_the_key() {
             "type = \"piston\"\nwall = 2\nwave_height = 0.05\ndepth = 0.5\nperiod = 1.0\ndirection = [0.0, 0.0]\n",
             "motions.0.direction",
             "non-zero",
+        ),
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = 0.05\ndepth = 0.5\nperiod = 1.0\norder = 3\n",
+            "motions.0.order",
+            "1 (linear) or 2",
+        ),
+        (
+            "type = \"piston\"\nwall = 2\nwave_height = 0.1\ndepth = 0.5\nwavelength = 6.0\norder = 2\n",
+            "motions.0.wave_height",
+            "8 pi^2 / 3",
         ),
         (
             "type = \"paddle\"\nwall = 2\nt = [0.0, 1.0, 1.0]\nx = [0.0, 0.1, 0.2]\n",

@@ -502,7 +502,9 @@ pub enum CaseMotion {
     /// `direction` by `x(t) = r(t) S (1 - cos(omega t)) / 2` (so over `[0, S]`, never behind its
     /// start), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the velocity is the
     /// derivative of `x`. Exactly one of `wavelength` and `period` is given; gravity is
-    /// [`crate::waves::G`].
+    /// [`crate::waves::G`]. With `order = 2` the paddle also makes Madsen's (1971) second-order
+    /// motion, which cancels the free second harmonic of linear generation
+    /// ([`crate::waves::PistonWaveMaker::with_second_order`]).
     Piston {
         /// Wall id.
         wall: u32,
@@ -522,6 +524,10 @@ pub enum CaseMotion {
         /// Direction of the stroke (normalised). Default `[1, 0]`.
         #[serde(default = "default_direction")]
         direction: [Real; 2],
+        /// Order of the wave-maker theory: 1 (linear, the paper's Eq. 24-26) or 2 (Madsen's
+        /// second-order correction added). Default 1.
+        #[serde(default = "default_order")]
+        order: u32,
     },
     /// A paddle following a position record `x(t)` along `direction`: velocity the slope of the
     /// piecewise-linear interpolant, at rest before the first and after the last sample (for
@@ -543,6 +549,10 @@ fn default_direction() -> [Real; 2] {
     [1.0, 0.0]
 }
 
+fn default_order() -> u32 {
+    1
+}
+
 impl CaseMotion {
     /// The wave maker of a `piston` motion (`None` for the other kinds).
     ///
@@ -557,6 +567,7 @@ impl CaseMotion {
             wavelength,
             period,
             ramp,
+            order,
             ..
         } = self
         else {
@@ -566,8 +577,13 @@ impl CaseMotion {
             (Some(l), None) => PistonWaveMaker::from_wavelength(*wave_height, *l, *depth, *ramp, G),
             (None, Some(t)) => PistonWaveMaker::from_period(*wave_height, *t, *depth, *ramp, G),
             _ => return Err("give exactly one of `wavelength` and `period`".to_string()),
-        };
-        m.map(Some).map_err(|e| e.to_string())
+        }
+        .map_err(|e| e.to_string())?;
+        match order {
+            1 => Ok(Some(m)),
+            2 => m.with_second_order().map(Some).map_err(|e| e.to_string()),
+            _ => Err(format!("`order` must be 1 or 2, got {order}")),
+        }
     }
 
     /// The wall id it moves.
@@ -1127,9 +1143,17 @@ impl Case {
                         return err(key("ramp"), "must be finite and >= 0");
                     }
                 }
-                CaseMotion::Piston { direction, .. } => {
+                CaseMotion::Piston {
+                    direction, order, ..
+                } => {
                     if !finite2(direction) || unit(direction) == Vector::zeros() {
                         return err(key("direction"), "must be finite and non-zero");
+                    }
+                    if !(1..=2).contains(order) {
+                        return err(
+                            key("order"),
+                            "must be 1 (linear) or 2 (Madsen's second order)",
+                        );
                     }
                     if let Err(e) = m.piston() {
                         return err(key("wave_height"), &e);

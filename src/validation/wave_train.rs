@@ -206,6 +206,9 @@ pub struct GaugeResult {
     /// Crest-to-trough height of the periodic part of the record, its first
     /// [`PERIODIC_HARMONICS`] harmonics at the target period fitted by least squares, m.
     pub periodic_height: Real,
+    /// Amplitude of the periodic fit's second harmonic, m: constant along the flume where only
+    /// the bound harmonic is there, beating where the paddle also made a free one.
+    pub second_harmonic: Real,
     /// Mean level in the window less the still-water depth, m.
     pub mean_level: Real,
 }
@@ -304,9 +307,9 @@ fn gauge_result(
     let harmonic = harmonic_fit(&t, &v, setup.maker.period())
         .map(|f| f.height)
         .unwrap_or(Real::NAN);
-    let periodic = periodic_fit(&t, &v, setup.maker.period(), PERIODIC_HARMONICS)
-        .map(|f| f.height)
-        .unwrap_or(Real::NAN);
+    let (periodic, second) = periodic_fit(&t, &v, setup.maker.period(), PERIODIC_HARMONICS)
+        .map(|f| (f.height, f.amplitudes.get(1).copied().unwrap_or(Real::NAN)))
+        .unwrap_or((Real::NAN, Real::NAN));
     Ok(Some(GaugeResult {
         gauge: g.clone(),
         window: w,
@@ -315,6 +318,7 @@ fn gauge_result(
         period: zc.mean_period,
         harmonic_height: harmonic,
         periodic_height: periodic,
+        second_harmonic: second,
         mean_level: zc.mean_level - setup.maker.depth,
     }))
 }
@@ -662,9 +666,17 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
     );
     let _ = writeln!(
         o,
-        "Target (piston wave maker, linear theory): H = {} m, T = {:.4} s, L = {:.4} m, d = {} m, \
+        "Target (piston wave maker, {}): H = {} m, T = {:.4} s, L = {:.4} m, d = {} m, \
          stroke {:.4} m, ramp {} s. Stream function (order {}, closed flume: no net flux): \
          L = {:.4} m, c = {:.4} m/s, crest {:+.4} m, trough {:+.4} m, return current {:.4} m/s.\n",
+        if m.second_order == 0.0 {
+            "linear theory".to_string()
+        } else {
+            format!(
+                "linear theory and Madsen's second order, A2 = {:.3} mm",
+                1e3 * m.second_order
+            )
+        },
         m.height,
         m.period(),
         m.wavelength(),
@@ -677,6 +689,17 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
         th.crest_elevation(),
         th.trough_elevation(),
         th.eulerian_current,
+    );
+    let bound = crate::waves::stokes_second_harmonic(m.height, m.k, m.depth);
+    let beat = crate::waves::wave_number(m.period() / 2.0, m.depth, crate::waves::G)
+        .map(|k2| 2.0 * std::f64::consts::PI / (k2 - 2.0 * m.k))
+        .unwrap_or(Real::NAN);
+    let _ = writeln!(
+        o,
+        "Second harmonic: Stokes's bound amplitude {:.2} mm; a free second harmonic from the \
+         paddle would beat against it with a period of {:.3} m along the flume.\n",
+        1e3 * bound,
+        beat
     );
     let _ = writeln!(o, "## Gauges\n");
     let _ = writeln!(
@@ -692,15 +715,18 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
     );
     let _ = writeln!(
         o,
-        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | periodic H (m) | periodic error | first-harmonic H (m) | first-harmonic error | mean level (m) |"
+        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | periodic H (m) | periodic error | first-harmonic H (m) | first-harmonic error | second harmonic (mm) | mean level (m) |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        o,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for (g, r) in &s.gauges {
         match r {
             Some(r) => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:+.4} |",
+                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.2} | {:+.4} |",
                     g.name,
                     g.x,
                     r.window.0,
@@ -714,13 +740,14 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
                     pct(r.periodic_height / m.height - 1.0),
                     r.harmonic_height,
                     pct(r.harmonic_height / m.height - 1.0),
+                    1e3 * r.second_harmonic,
                     r.mean_level
                 );
             }
             None => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - | - | - | - |",
+                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - | - | - | - | - |",
                     g.name,
                     g.x,
                     s.setup.window_start(g.x)

@@ -11,6 +11,15 @@
 //!   omega t)` from the rest position; here the displacement is multiplied by a ramp `r(t)`
 //!   rising smoothly from 0 to 1 so that the paddle starts without a jolt and never moves behind
 //!   its rest position.
+//! - Second-order generation (optional, [`PistonWaveMaker::with_second_order`]): a paddle moved
+//!   by linear theory also makes a *free* second harmonic, a wave of period `T / 2` that runs
+//!   at its own speed and beats along the flume against the second harmonic bound to the
+//!   primary wave. Madsen (1971) adds the paddle motion that cancels it,
+//!   `A2 sin(2 theta)` beside the linear `(S / 2) sin(theta)`, with
+//!   `A2 = H^2 / (32 d) (3 cosh kd / sinh^3 kd - 2 / m1)` and `m1 = H / S` the transfer
+//!   function above ([`madsen_second_order`]); it holds for `H L^2 / d^3 < 8 pi^2 / 3`
+//!   ([`MADSEN_URSELL_LIMIT`]). The bound harmonic it leaves is Stokes's,
+//!   [`stokes_second_harmonic`].
 //!
 //! Beyond linear theory, for the analysis of wave runs:
 //!
@@ -87,7 +96,34 @@ pub fn piston_stroke(height: Real, k: Real, depth: Real) -> Real {
     height * (x.sinh() + x) / (2.0 * (x.cosh() - 1.0))
 }
 
-/// A piston wave maker driven by linear theory for regular waves.
+/// Amplitude `A2` (m) of Madsen's (1971) second-order paddle displacement for regular waves of
+/// height `height` (m) and wave number `k` (1/m) in water of depth `d` (m):
+/// `A2 = H^2 / (32 d) (3 cosh kd / sinh^3 kd - 2 / m1)`, `m1 = H / S` the piston transfer
+/// function ([`piston_stroke`]). A paddle at `(S / 2) sin(theta) + A2 sin(2 theta)` makes the
+/// wave of height `H` with Stokes's bound second harmonic and no free one. Negative where the
+/// bound harmonic is weaker than what the linear paddle's second-order motion makes (deeper
+/// water): the paddle then moves in the opposite phase.
+pub fn madsen_second_order(height: Real, k: Real, depth: Real) -> Real {
+    let kd = k * depth;
+    let m1 = height / piston_stroke(height, k, depth);
+    height * height / (32.0 * depth) * (3.0 * kd.cosh() / kd.sinh().powi(3) - 2.0 / m1)
+}
+
+/// The largest `H L^2 / d^3` for which Madsen's second-order theory holds, `8 pi^2 / 3`
+/// (Madsen 1971): beyond it the second harmonic is no longer small beside the first.
+pub const MADSEN_URSELL_LIMIT: Real = 8.0 * std::f64::consts::PI * std::f64::consts::PI / 3.0;
+
+/// Amplitude (m) of the second harmonic bound to a regular wave of height `height` (m) and wave
+/// number `k` (1/m) in water of depth `d` (m), by Stokes's second-order theory:
+/// `a2 = k H^2 / 16 cosh kd (2 + cosh 2kd) / sinh^3 kd` (the surface
+/// `(H / 2) cos theta + a2 cos 2 theta`; in deep water `k H^2 / 8`).
+pub fn stokes_second_harmonic(height: Real, k: Real, depth: Real) -> Real {
+    let kd = k * depth;
+    k * height * height / 16.0 * kd.cosh() * (2.0 + (2.0 * kd).cosh()) / kd.sinh().powi(3)
+}
+
+/// A piston wave maker driven by linear theory for regular waves, optionally with Madsen's
+/// second-order correction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PistonWaveMaker {
     /// Target wave height `H` in m.
@@ -103,6 +139,9 @@ pub struct PistonWaveMaker {
     /// Ramp time in s: the motion is multiplied by `r(t) = (1 - cos(pi t / ramp)) / 2` for
     /// `t < ramp` (0: no ramp).
     pub ramp: Real,
+    /// Amplitude of the second-order displacement in m, [`madsen_second_order`]: 0 for linear
+    /// generation (the paper's), set by [`PistonWaveMaker::with_second_order`].
+    pub second_order: Real,
 }
 
 impl PistonWaveMaker {
@@ -155,7 +194,32 @@ impl PistonWaveMaker {
             omega: angular_frequency(k, depth, g),
             stroke: piston_stroke(height, k, depth),
             ramp,
+            second_order: 0.0,
         })
+    }
+
+    /// The same waves made to second order: the paddle gains Madsen's (1971) displacement
+    /// `-r(t)^2 A2 sin(2 omega t)` ([`madsen_second_order`]; the linear motion here is
+    /// `(S / 2) sin(omega t - pi / 2)` about its mean, so Madsen's `A2 sin(2 theta)` has
+    /// `theta = omega t - pi / 2`). The ramp enters squared, as the second harmonic grows with
+    /// the square of the first. With it the paddle can move behind its rest position, by at most
+    /// `4 A2^2 / S` (0.004 mm for the paper's H = 0.1 m wave train, 0.16 mm for its
+    /// d = 0.266 m breakwater).
+    ///
+    /// # Errors
+    ///
+    /// When `H L^2 / d^3` is not below [`MADSEN_URSELL_LIMIT`], where the theory does not hold.
+    pub fn with_second_order(mut self) -> Result<Self, WaveError> {
+        let l = self.wavelength();
+        let ursell = self.height * l * l / self.depth.powi(3);
+        if !(ursell < MADSEN_URSELL_LIMIT) {
+            return Err(WaveError(format!(
+                "second-order generation needs H L^2 / d^3 < 8 pi^2 / 3 = {MADSEN_URSELL_LIMIT:.2} \
+                 (Madsen 1971), got {ursell:.2}"
+            )));
+        }
+        self.second_order = madsen_second_order(self.height, self.k, self.depth);
+        Ok(self)
     }
 
     /// Wave period `2 pi / omega` in s.
@@ -182,27 +246,35 @@ impl PistonWaveMaker {
 
     /// Paddle velocity at time `t` (s), m/s: the derivative of
     /// [`PistonWaveMaker::displacement`], `r(t) 0.5 S omega sin(omega t) + r'(t) 0.5 S (1 - cos
-    /// omega t)`; after the ramp exactly Eq. 24. Zero before `t = 0`.
+    /// omega t)`; after the ramp exactly Eq. 24. With the second order, also the derivative of
+    /// `-r(t)^2 A2 sin(2 omega t)`. Zero before `t = 0`.
     pub fn velocity(&self, t: Real) -> Real {
         if t <= 0.0 {
             return 0.0;
         }
         let (r, dr) = self.ramp_at(t);
         let wt = self.omega * t;
-        0.5 * self.stroke * (r * self.omega * wt.sin() + dr * (1.0 - wt.cos()))
+        let first = 0.5 * self.stroke * (r * self.omega * wt.sin() + dr * (1.0 - wt.cos()));
+        if self.second_order == 0.0 {
+            return first;
+        }
+        let a2 = self.second_order;
+        first - a2 * (2.0 * r * dr * (2.0 * wt).sin() + r * r * 2.0 * self.omega * (2.0 * wt).cos())
     }
 
     /// Paddle displacement from its rest position at time `t` (s), m: `r(t) 0.5 S (1 - cos omega
     /// t)`, the ramp applied to Eq. 24's displacement. The paddle never moves behind its rest
     /// position and, after the ramp, sweeps `[0, S]` as without one. (Ramping the velocity
     /// instead would leave the paddle oscillating about a mean that the ramp sets, up to `S / 2`
-    /// behind its rest position, where a flume's floor usually ends.)
+    /// behind its rest position, where a flume's floor usually ends.) With the second order,
+    /// plus `-r(t)^2 A2 sin(2 omega t)` ([`PistonWaveMaker::with_second_order`]).
     pub fn displacement(&self, t: Real) -> Real {
         if t <= 0.0 {
             return 0.0;
         }
         let (r, _) = self.ramp_at(t);
-        r * 0.5 * self.stroke * (1.0 - (self.omega * t).cos())
+        let wt = self.omega * t;
+        r * 0.5 * self.stroke * (1.0 - wt.cos()) - r * r * self.second_order * (2.0 * wt).sin()
     }
 }
 
