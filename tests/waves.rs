@@ -277,6 +277,36 @@ fn piston_case_moves_the_paddle_as_linear_theory_says() {
 }
 
 #[test]
+fn a_second_order_piston_case_moves_the_paddle_by_madsen() {
+    // `order = 2` in a case file: the wave maker carries Madsen's amplitude and the wall's
+    // velocity is that maker's, along the stroke's direction; `order = 1` (the default) is the
+    // linear maker.
+    let motion = |order: &str| {
+        format!(
+            "{FLUME}[[motions]]\ntype = \"piston\"\nwall = 2\nwave_height = 0.1\nwavelength = 3.0\n\
+             depth = 0.5\nramp = 1.0\n{order}"
+        )
+    };
+    let linear = Case::parse(&motion(""), "o1.toml").unwrap();
+    let second = Case::parse(&motion("order = 2\n"), "o2.toml").unwrap();
+    let m1 = linear.motions[0].piston().unwrap().unwrap();
+    let m2 = second.motions[0].piston().unwrap().unwrap();
+    assert_eq!(m1.second_order, 0.0);
+    assert_eq!(m2, m1.with_second_order().unwrap());
+    for t in [0.3, 0.9, 1.7, 2.2] {
+        let v = second.motions[0].velocity(t);
+        assert_eq!((v.x, v.y), (m2.velocity(t), 0.0), "t = {t}");
+        // After the ramp the second-order velocity differs from the linear one by
+        // -2 omega A2 cos(2 omega t), up to 4.0 mm/s here.
+        if t > 1.0 {
+            let dv = v.x - linear.motions[0].velocity(t).x;
+            let expected = -2.0 * m2.omega * m2.second_order * (2.0 * m2.omega * t).cos();
+            assert!((dv - expected).abs() < 1e-15, "t = {t}: {dv} vs {expected}");
+        }
+    }
+}
+
+#[test]
 fn bad_piston_and_paddle_inputs_name_the_key() {
     let cases = [
         (
