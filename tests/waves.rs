@@ -2,8 +2,8 @@
 
 use mdbc_isph::case::Case;
 use mdbc_isph::waves::{
-    angular_frequency, madsen_second_order, piston_stroke, stokes_second_harmonic, wave_number,
-    PaddleSeries, PistonWaveMaker, G, MADSEN_URSELL_LIMIT,
+    angular_frequency, group_velocity, madsen_second_order, piston_stroke, stokes_second_harmonic,
+    wave_number, PaddleSeries, PistonWaveMaker, G, MADSEN_URSELL_LIMIT,
 };
 use mdbc_isph::Solver;
 
@@ -57,6 +57,12 @@ fn dispersion_limits() {
         (shallow / (60.0 * (G * d).sqrt()) - 1.0).abs() < 1e-5,
         "{shallow}"
     );
+    // Group velocity: half the phase speed in deep water, the phase speed sqrt(g d) in shallow.
+    let k = wave_number(t, 100.0, G).unwrap();
+    let c = angular_frequency(k, 100.0, G) / k;
+    assert!((group_velocity(k, 100.0, G) / (0.5 * c) - 1.0).abs() < 1e-12);
+    let k = wave_number(60.0, d, G).unwrap();
+    assert!((group_velocity(k, d, G) / (G * d).sqrt() - 1.0).abs() < 1e-5);
     // Shallow-water transfer function: H / S -> k d.
     let k = 1e-3;
     assert!((0.01 / piston_stroke(0.01, k, 1.0) / (k * 1.0) - 1.0).abs() < 1e-5);

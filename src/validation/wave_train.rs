@@ -132,13 +132,16 @@ impl WaveTrainSetup {
         })
     }
 
+    /// Linear group velocity of the target wave, m/s.
+    pub fn group_velocity(&self) -> Real {
+        let m = &self.maker;
+        crate::waves::group_velocity(m.k, m.depth, crate::waves::G)
+    }
+
     /// Start of the analysis window of a gauge at `x`, s (module documentation).
     pub fn window_start(&self, x: Real) -> Real {
         let m = &self.maker;
-        let kd = m.k * m.depth;
-        let c = m.omega / m.k;
-        let cg = 0.5 * c * (1.0 + 2.0 * kd / (2.0 * kd).sinh());
-        m.ramp + x.max(0.0) / cg + 2.0 * m.period()
+        m.ramp + x.max(0.0) / self.group_velocity() + 2.0 * m.period()
     }
 
     /// True when a gauge at `x` lies before the damping zone.
@@ -691,15 +694,24 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
         th.eulerian_current,
     );
     let bound = crate::waves::stokes_second_harmonic(m.height, m.k, m.depth);
-    let beat = crate::waves::wave_number(m.period() / 2.0, m.depth, crate::waves::G)
-        .map(|k2| 2.0 * std::f64::consts::PI / (k2 - 2.0 * m.k))
-        .unwrap_or(Real::NAN);
+    let (beat, group) = crate::waves::wave_number(m.period() / 2.0, m.depth, crate::waves::G)
+        .map(|k2| {
+            (
+                2.0 * std::f64::consts::PI / (k2 - 2.0 * m.k),
+                crate::waves::group_velocity(k2, m.depth, crate::waves::G),
+            )
+        })
+        .unwrap_or((Real::NAN, Real::NAN));
     let _ = writeln!(
         o,
         "Second harmonic: Stokes's bound amplitude {:.2} mm; a free second harmonic from the \
-         paddle would beat against it with a period of {:.3} m along the flume.\n",
+         paddle would beat against it with a period of {:.3} m along the flume, reaching a \
+         gauge at x from the ramp's end at its group velocity, {:.3} m/s (the gauges' windows \
+         below follow the wave's group velocity, {:.3} m/s).\n",
         1e3 * bound,
-        beat
+        beat,
+        group,
+        s.setup.group_velocity()
     );
     let _ = writeln!(o, "## Gauges\n");
     let _ = writeln!(

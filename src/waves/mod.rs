@@ -59,6 +59,13 @@ pub fn angular_frequency(k: Real, depth: Real, g: Real) -> Real {
     (g * k * (k * depth).tanh()).sqrt()
 }
 
+/// Linear group velocity `c_g = (omega / k) (1 + 2kd / sinh 2kd) / 2` (m/s) of waves of wave
+/// number `k` (1/m) in water of depth `d` (m) under gravity `g`.
+pub fn group_velocity(k: Real, depth: Real, g: Real) -> Real {
+    let x = 2.0 * k * depth;
+    0.5 * angular_frequency(k, depth, g) / k * (1.0 + x / x.sinh())
+}
+
 /// Wave number `k` (1/m) of waves of the given period (s) in water of depth `d` (m): the root
 /// of the dispersion relation, by Newton's method from the deep-water value (to machine
 /// precision; the relation is monotone in `k`, so the root is unique).
