@@ -730,6 +730,53 @@ static void test_hdf5(MdbcSolver *s) {
     check_steps(s);
 }
 
+/*
+ * The piston wave maker: the d = 0.266 m breakwater's waves (H = 0.1 m, T = 1.3 s). By hand
+ * (tests/waves.rs): stroke S = 0.11369 m, Madsen's A2 = 2.1600e-3 m. At t = 4 T, after the
+ * 2.6 s ramp, cos(omega t) = 1 and sin(2 omega t) = 0: the displacement is 0 and the velocity
+ * -2 omega A2 = -0.020880 m/s with the second order, 0 without.
+ */
+static void test_piston(MdbcSolver *s) {
+    MdbcPiston linear, second, bad;
+    double x = 1.0, v = 1.0;
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, 2.6, 1, 9.81, &linear), MDBC_STATUS_OK);
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, 2.6, 2, 9.81, &second), MDBC_STATUS_OK);
+    CHECK(fabs(linear.stroke - 0.11369) < 5e-5 && linear.second_order == 0.0);
+    CHECK(second.stroke == linear.stroke && fabs(second.second_order / 2.16e-3 - 1.0) < 2e-4);
+    CHECK(fabs(second.omega - 2.0 * 3.14159265358979 / 1.3) < 1e-9);
+    EXPECT(mdbc_piston_motion(&linear, 0.0, &x, &v), MDBC_STATUS_OK);
+    CHECK(x == 0.0 && v == 0.0);
+    EXPECT(mdbc_piston_motion(&linear, 5.2, &x, &v), MDBC_STATUS_OK);
+    CHECK(fabs(x) < 1e-12 && fabs(v) < 1e-12);
+    EXPECT(mdbc_piston_motion(&second, 5.2, &x, &v), MDBC_STATUS_OK);
+    CHECK(fabs(x) < 1e-12 && fabs(v + 0.020880) < 1e-5);
+    /* Bad input: the output is left as it was. */
+    bad = linear;
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, 2.6, 1, 9.81, NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT(mdbc_piston_init(NAN, 1.3, 0.266, 2.6, 1, 9.81, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT(mdbc_piston_init(0.1, -1.3, 0.266, 2.6, 1, 9.81, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, -1.0, 1, 9.81, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, 2.6, 3, 9.81, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    EXPECT(mdbc_piston_init(0.1, 1.3, 0.266, 2.6, 1, 0.0, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    /* H L^2 / d^3 = 0.1 x 6.396^2 / 0.125 = 32.7 > 8 pi^2 / 3 for T = 3 s at d = 0.5 m. */
+    EXPECT(mdbc_piston_init(0.1, 3.0, 0.5, 2.6, 2, 9.81, &bad), MDBC_STATUS_INVALID_ARGUMENT);
+    CHECK(thread_message_contains("8 pi^2 / 3"));
+    CHECK(memcmp(&bad, &linear, sizeof bad) == 0);
+    EXPECT(mdbc_piston_motion(NULL, 1.0, &x, &v), MDBC_STATUS_NULL_POINTER);
+    EXPECT(mdbc_piston_motion(&linear, 1.0, NULL, &v), MDBC_STATUS_NULL_POINTER);
+    EXPECT(mdbc_piston_motion(&linear, 1.0, &x, NULL), MDBC_STATUS_NULL_POINTER);
+    EXPECT(mdbc_piston_motion(&linear, NAN, &x, &v), MDBC_STATUS_INVALID_ARGUMENT);
+    bad.stroke = -1.0;
+    EXPECT(mdbc_piston_motion(&bad, 1.0, &x, &v), MDBC_STATUS_INVALID_ARGUMENT);
+    bad = linear;
+    bad.second_order = INFINITY;
+    EXPECT(mdbc_piston_motion(&bad, 1.0, &x, &v), MDBC_STATUS_INVALID_ARGUMENT);
+    /* The paddle takes the velocity, and is stopped again. */
+    EXPECT(mdbc_piston_motion(&second, 1.0, &x, &v), MDBC_STATUS_OK);
+    EXPECT(mdbc_solver_set_wall_velocity(s, PADDLE_ID, v, 0.0), MDBC_STATUS_OK);
+    EXPECT(mdbc_solver_set_wall_velocity(s, PADDLE_ID, 0.0, 0.0), MDBC_STATUS_OK);
+}
+
 int main(void) {
     MdbcParams params;
     MdbcGeometry *g;
@@ -750,6 +797,7 @@ int main(void) {
     test_linear_solver(s);
     test_hdf5(s);
     test_threads(s);
+    test_piston(s);
     mdbc_solver_free(s);
     mdbc_solver_free(NULL);
     printf("api_test: %d checks passed\n", checks);

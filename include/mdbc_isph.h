@@ -555,6 +555,44 @@ typedef struct MdbcStepReport {
   int64_t n_removed;
 } MdbcStepReport;
 
+/**
+ * A piston wave maker for regular waves, as `mdbc_piston_init` fills it: linear wave-maker
+ * theory (the paper's Eq. 24-26 with Dean & Dalrymple's transfer function) and optionally
+ * Madsen's (1971) second-order motion. The paddle's displacement from its rest position is
+ * `r(t) S (1 - cos(omega t)) / 2 - r(t)^2 A2 sin(2 omega t)`, `r` rising as
+ * `(1 - cos(pi t / ramp)) / 2` over `ramp` s; its velocity is the derivative.
+ */
+typedef struct MdbcPiston {
+  /**
+   * Target wave height `H`, m.
+   */
+  double height;
+  /**
+   * Still-water depth at the paddle, m.
+   */
+  double depth;
+  /**
+   * Wave number `k`, 1/m.
+   */
+  double wave_number;
+  /**
+   * Angular frequency `omega`, rad/s.
+   */
+  double omega;
+  /**
+   * Stroke `S` (the full travel), m.
+   */
+  double stroke;
+  /**
+   * Ramp time, s (0: none).
+   */
+  double ramp;
+  /**
+   * Amplitude `A2` of the second-order displacement, m (0 for linear generation).
+   */
+  double second_order;
+} MdbcPiston;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -1064,6 +1102,43 @@ MdbcStatus mdbc_last_error_message(char *buf, size_t capacity, size_t *len_out);
  * `"MDBC_STATUS_UNKNOWN"` for a number that is no status. Never NULL; do not free it.
  */
 const char *mdbc_status_name(int32_t status);
+
+/**
+ * Fills `*piston_out` with the wave maker for regular waves of height `height` (m) and period
+ * `period` (s) in water `depth` m deep under gravity `gravity` (m/s², its magnitude), ramped up
+ * over `ramp` s; `order` 1 is linear generation (the paper's), 2 adds Madsen's second-order
+ * motion. The same motion as a case file's `piston` with these values (which uses gravity
+ * 9.81). Errors: `INVALID_ARGUMENT` for a height, period, depth or gravity that is not finite
+ * and positive, a negative ramp, an order other than 1 or 2, or, with order 2, waves beyond
+ * Madsen's theory (`H L^2 / d^3` not below `8 pi^2 / 3`), or inputs so extreme that the stroke
+ * is not finite; `*piston_out` is then unchanged.
+ *
+ * # Safety
+ * `piston_out` must be NULL or valid for one write.
+ */
+MdbcStatus mdbc_piston_init(double height,
+                            double period,
+                            double depth,
+                            double ramp,
+                            int32_t order,
+                            double gravity,
+                            struct MdbcPiston *piston_out);
+
+/**
+ * Writes the paddle's displacement from its rest position (m) and its velocity (m/s) at time
+ * `t` (s; both 0 before `t = 0`). Give the velocity to `mdbc_solver_set_wall_velocity` (times
+ * the stroke's direction) before each step. Errors: `INVALID_ARGUMENT` for a non-finite `t` or
+ * a `*piston` that `mdbc_piston_init` could not have made (a field not finite, or not positive
+ * where it must be); `NON_FINITE` when fields of extreme size overflow the motion; nothing is
+ * written then.
+ *
+ * # Safety
+ * `piston` must be NULL or valid for one read; each output NULL or valid for one write.
+ */
+MdbcStatus mdbc_piston_motion(const struct MdbcPiston *piston,
+                              double t,
+                              double *displacement_out,
+                              double *velocity_out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -1520,3 +1520,59 @@ fn a_handle_runs_on_threads_of_its_own_with_the_same_results() {
         unsafe { mdbc_solver_free(s) };
     }
 }
+
+#[test]
+fn the_piston_wave_maker_of_the_c_interface_is_the_case_files_piston() {
+    use mdbc_isph::case::Case;
+    use mdbc_isph::ffi::waves::*;
+    // The same waves through a case file (gravity 9.81) and through `mdbc_piston_init`: the
+    // same displacement and velocity, bit for bit, through the ramp and after it, for both
+    // orders.
+    for order in [1, 2] {
+        let text = format!(
+            "t_end = 0.1\n[parameters]\ndx = 0.05\n[[walls]]\nid = 1\n\
+             points = [[0.0, 0.0], [3.0, 0.0], [3.0, 0.8]]\nfluid_side = \"left\"\n\
+             [[walls]]\nid = 2\npoints = [[0.0, 0.8], [0.0, 0.0]]\nfluid_side = \"left\"\n\
+             [[fluid]]\ntype = \"rectangle\"\nmin = [0.0, 0.0]\nmax = [3.0, 0.266]\n\
+             [[motions]]\ntype = \"piston\"\nwall = 2\nwave_height = 0.1\nperiod = 1.3\n\
+             depth = 0.266\nramp = 2.6\norder = {order}\n"
+        );
+        let case = Case::parse(&text, "piston.toml").unwrap();
+        let maker = case.motions[0].piston().unwrap().unwrap();
+        let mut p = MdbcPiston {
+            height: 0.0,
+            depth: 0.0,
+            wave_number: 0.0,
+            omega: 0.0,
+            stroke: 0.0,
+            ramp: 0.0,
+            second_order: 0.0,
+        };
+        let s = unsafe { mdbc_piston_init(0.1, 1.3, 0.266, 2.6, order, 9.81, &mut p) };
+        assert_eq!(s, MdbcStatus::Ok);
+        assert_eq!(p, MdbcPiston::from(maker));
+        for t in [-1.0, 0.0, 0.7, 2.59, 3.3, 8.0] {
+            let (mut x, mut v) = (f64::NAN, f64::NAN);
+            let s = unsafe { mdbc_piston_motion(&p, t, &mut x, &mut v) };
+            assert_eq!(s, MdbcStatus::Ok);
+            assert_eq!(
+                (x, v),
+                (maker.displacement(t), maker.velocity(t)),
+                "t = {t}"
+            );
+            assert_eq!(v, case.motions[0].velocity(t).x, "t = {t}");
+        }
+    }
+    // An order the theory does not have, and a wave beyond Madsen's limit with order 2, are
+    // refused with a message and leave the output as it was.
+    let mut p = MdbcPiston::from(
+        mdbc_isph::waves::PistonWaveMaker::from_period(0.1, 1.3, 0.266, 2.6, 9.81).unwrap(),
+    );
+    let before = p;
+    for (order, period, words) in [(0, 1.3, "order"), (2, 3.0, "8 pi^2 / 3")] {
+        let s = unsafe { mdbc_piston_init(0.1, period, 0.5, 2.6, order, 9.81, &mut p) };
+        assert_eq!(s, MdbcStatus::InvalidArgument);
+        assert!(thread_message().contains(words), "{}", thread_message());
+        assert_eq!(p, before);
+    }
+}

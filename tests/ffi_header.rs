@@ -158,6 +158,7 @@ fn fortran_module_matches_the_header() {
     for (c_name, f_name) in [
         ("MdbcParams", "mdbc_params_t"),
         ("MdbcStepReport", "mdbc_step_report_t"),
+        ("MdbcPiston", "mdbc_piston_t"),
     ] {
         let c = header_struct_fields(&header, c_name);
         let f = fortran_type_fields(&fortran, f_name);

@@ -18,6 +18,7 @@ module mdbc_isph
   public :: mdbc_params_t, mdbc_step_report_t, mdbc_geometry, mdbc_solver, mdbc_hdf5
   public :: mdbc_default_params, mdbc_version, mdbc_status_name, mdbc_last_error
   public :: mdbc_map_large_allocations
+  public :: mdbc_piston_t, mdbc_piston_init, mdbc_piston_motion
 
   !> Status codes (the numbers of MdbcStatus in the C header).
   integer(c_int32_t), parameter, public :: MDBC_STATUS_OK = 0
@@ -121,6 +122,17 @@ module mdbc_isph
     integer(c_int64_t) :: n_collisions
     integer(c_int64_t) :: n_removed
   end type mdbc_step_report_t
+
+  !> A piston wave maker for regular waves (MdbcPiston), filled by mdbc_piston_init.
+  type, bind(c) :: mdbc_piston_t
+    real(c_double) :: height
+    real(c_double) :: depth
+    real(c_double) :: wave_number
+    real(c_double) :: omega
+    real(c_double) :: stroke
+    real(c_double) :: ramp
+    real(c_double) :: second_order
+  end type mdbc_piston_t
 
   !> A geometry under construction: walls, fluid regions, explicit particles.
   type :: mdbc_geometry
@@ -468,6 +480,23 @@ module mdbc_isph
       character(kind=c_char), intent(in) :: name(*), options(*)
     end function c_solver_set_linear_solver
 
+    integer(c_int32_t) function c_piston_init(height, period, depth, ramp, order, gravity, &
+        piston) bind(c, name="mdbc_piston_init")
+      import :: c_int32_t, c_double, mdbc_piston_t
+      real(c_double), value, intent(in) :: height, period, depth, ramp
+      integer(c_int32_t), value, intent(in) :: order
+      real(c_double), value, intent(in) :: gravity
+      type(mdbc_piston_t), intent(inout) :: piston
+    end function c_piston_init
+
+    integer(c_int32_t) function c_piston_motion(piston, t, displacement, velocity) &
+        bind(c, name="mdbc_piston_motion")
+      import :: c_int32_t, c_double, mdbc_piston_t
+      type(mdbc_piston_t), intent(in) :: piston
+      real(c_double), value, intent(in) :: t
+      real(c_double), intent(out) :: displacement, velocity
+    end function c_piston_motion
+
     integer(c_size_t) function c_strlen(s) bind(c, name="strlen")
       import :: c_ptr, c_size_t
       type(c_ptr), value, intent(in) :: s
@@ -535,6 +564,35 @@ contains
   logical function mdbc_map_large_allocations()
     mdbc_map_large_allocations = c_map_large_allocations() == 1
   end function mdbc_map_large_allocations
+
+  !> A piston wave maker for regular waves of height height (m) and period period (s) in water
+  !> depth m deep, ramped up over ramp s; order 1 is linear generation (the paper's), 2 adds
+  !> Madsen's second-order motion; gravity in m/s^2 (9.81 if absent). The motion of a case
+  !> file's piston with these values.
+  subroutine mdbc_piston_init(piston, height, period, depth, ramp, order, gravity, stat, errmsg)
+    type(mdbc_piston_t), intent(inout) :: piston
+    real(c_double), intent(in) :: height, period, depth, ramp
+    integer, intent(in) :: order
+    real(c_double), intent(in), optional :: gravity
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    real(c_double) :: g
+    g = 9.81_c_double
+    if (present(gravity)) g = gravity
+    call report(c_piston_init(height, period, depth, ramp, int(order, c_int32_t), g, piston), &
+      'piston_init', stat, errmsg)
+  end subroutine mdbc_piston_init
+
+  !> The paddle's displacement from its rest position (m) and velocity (m/s) at time t (s).
+  subroutine mdbc_piston_motion(piston, t, displacement, velocity, stat, errmsg)
+    type(mdbc_piston_t), intent(in) :: piston
+    real(c_double), intent(in) :: t
+    real(c_double), intent(out) :: displacement, velocity
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    call report(c_piston_motion(piston, t, displacement, velocity), 'piston_motion', stat, &
+      errmsg)
+  end subroutine mdbc_piston_motion
 
   !> Reports the status of a library call: into stat and errmsg (with the library's message)
   !> when stat is present, else stops on a failure.

@@ -32,6 +32,7 @@ use mdbc_isph::ffi::geometry::*;
 use mdbc_isph::ffi::params::*;
 use mdbc_isph::ffi::solver::*;
 use mdbc_isph::ffi::status::*;
+use mdbc_isph::ffi::waves::*;
 use mdbc_isph::ffi::*;
 
 /// Calls read from one input.
@@ -589,7 +590,7 @@ fn message_call(u: &mut Unstructured, st: &State) {
 
 fn one_call(u: &mut Unstructured, st: &mut State) -> arbitrary::Result<()> {
     let op: u8 = u.arbitrary()?;
-    match op % 31 {
+    match op % 32 {
         // mdbc_geometry_new
         0 => {
             if st.geoms.len() >= MAX_HANDLES || u.ratio(1, 8)? {
@@ -1245,6 +1246,37 @@ fn one_call(u: &mut Unstructured, st: &mut State) -> arbitrary::Result<()> {
                 );
             }
             let _ = std::fs::remove_file(&st.checkpoint_path);
+        }
+        // mdbc_piston_init with fuzzed waves, then mdbc_piston_motion of what it made and of
+        // a struct with fuzzed fields: a success writes finite values, a failure nothing.
+        30 => {
+            let (height, period, depth, ramp) = (real(u), real(u), real(u), real(u));
+            let (order, gravity) = (int(u), real(u));
+            let mut p = MdbcPiston {
+                height: real(u),
+                depth: real(u),
+                wave_number: real(u),
+                omega: real(u),
+                stroke: real(u),
+                ramp: real(u),
+                second_order: real(u),
+            };
+            let before = p;
+            let s = guarded(unsafe {
+                mdbc_piston_init(height, period, depth, ramp, order, gravity, &mut p)
+            });
+            if s != MdbcStatus::Ok {
+                assert_eq!(s, MdbcStatus::InvalidArgument);
+                assert_eq!(format!("{p:?}"), format!("{before:?}"));
+            }
+            let t = real(u);
+            let (mut x, mut v) = (f64::NAN, f64::NAN);
+            let s = guarded(unsafe { mdbc_piston_motion(&p, t, &mut x, &mut v) });
+            if s == MdbcStatus::Ok {
+                assert!(x.is_finite() && v.is_finite(), "{p:?} at {t}: {x}, {v}");
+            } else {
+                assert!(x.is_nan() && v.is_nan());
+            }
         }
         // mdbc_solver_new with a NULL params pointer, then mdbc_solver_create with a NULL out.
         _ => {

@@ -37,12 +37,14 @@ pub mod params;
 mod ptr;
 pub mod solver;
 pub mod status;
+pub mod waves;
 
 pub use geometry::{MdbcFluidSide, MdbcGeometry, MdbcWallCondition, MdbcWallMotion};
 pub use hdf5::MdbcHdf5;
 pub use params::{MdbcParams, MdbcPreconditioner, MdbcTimeStepping};
 pub use solver::{MdbcSolver, MdbcStepReport};
 pub use status::MdbcStatus;
+pub use waves::MdbcPiston;
 
 /// Parses one component of the crate version at compile time.
 const fn parse_u32(s: &str) -> u32 {
