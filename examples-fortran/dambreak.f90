@@ -15,7 +15,8 @@ program dambreak
   type(mdbc_solver) :: solver
   type(mdbc_hdf5) :: h5
   type(mdbc_step_report_t) :: step_report
-  real(c_double) :: tank(2, 4), p, eta, fx, fy, t_checkpoint, t_now
+  type(mdbc_piston_t) :: paddle
+  real(c_double) :: tank(2, 4), p, eta, fx, fy, t_checkpoint, t_now, x_paddle, u_paddle
   real(c_double), allocatable :: positions(:, :), velocities(:, :), pressure(:)
   integer(c_int32_t), allocatable :: kind(:)
   logical, allocatable :: free_surface(:)
@@ -144,6 +145,22 @@ program dambreak
     write (output_unit, '(a)') 'dambreak: HDF5 file written and closed'
   else if (stat /= MDBC_STATUS_NOT_BUILT) then
     write (error_unit, '(a)') 'dambreak: '//errmsg
+    error stop 1
+  end if
+  ! The piston wave maker of the case files, for the d = 0.266 m breakwater's waves: at
+  ! t = 4 T, after the ramp, the second-order paddle is at rest position moving at
+  ! -2 omega A2 = -0.020880 m/s (hand values in examples-c/api_test.c).
+  call mdbc_piston_init(paddle, 0.1_c_double, 1.3_c_double, 0.266_c_double, 2.6_c_double, 2)
+  call mdbc_piston_motion(paddle, 5.2_c_double, x_paddle, u_paddle)
+  if (abs(paddle%stroke - 0.11369_c_double) > 5e-5_c_double .or. &
+      abs(x_paddle) > 1e-12_c_double .or. abs(u_paddle + 0.020880_c_double) > 1e-5_c_double) then
+    write (error_unit, '(a)') 'dambreak: the piston wave maker gave wrong values'
+    error stop 1
+  end if
+  call mdbc_piston_init(paddle, 0.1_c_double, 1.3_c_double, 0.266_c_double, 2.6_c_double, 3, &
+    stat=stat, errmsg=errmsg)
+  if (stat /= MDBC_STATUS_INVALID_ARGUMENT) then
+    write (error_unit, '(a)') 'dambreak: order 3 was not refused'
     error stop 1
   end if
   write (output_unit, '(a,i0,a,f6.4,a)') 'dambreak: ', steps, ' steps to t = ', &
