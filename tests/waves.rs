@@ -72,11 +72,10 @@ fn dispersion_limits() {
     }
 }
 
-#[test]
-fn piston_velocity_is_the_derivative_of_its_displacement() {
-    let m = PistonWaveMaker::from_period(0.1, 1.3, 0.3, 2.6, G).unwrap();
-    // Before the ramp ends: central differences of the displacement against the velocity, to
-    // the difference's truncation error (h^2 |x'''| / 6 ~ 1e-9 m/s at h = 1e-4 s).
+/// Central differences of the paddle's displacement against its velocity through and after a
+/// 2.6 s ramp, to the difference's truncation error (h^2 |x'''| / 6, below 1e-8 m/s at
+/// h = 1e-4 s for these waves).
+fn velocity_is_the_derivative(m: &PistonWaveMaker) {
     for t in [0.05, 0.4, 1.3, 2.0, 2.59, 2.61, 3.7, 8.0] {
         let h = 1e-4;
         let fd = (m.displacement(t + h) - m.displacement(t - h)) / (2.0 * h);
@@ -86,6 +85,12 @@ fn piston_velocity_is_the_derivative_of_its_displacement() {
             m.velocity(t)
         );
     }
+}
+
+#[test]
+fn piston_velocity_is_the_derivative_of_its_displacement() {
+    let m = PistonWaveMaker::from_period(0.1, 1.3, 0.3, 2.6, G).unwrap();
+    velocity_is_the_derivative(&m);
     assert_eq!(m.velocity(0.0), 0.0);
     assert_eq!(m.displacement(0.0), 0.0);
     // After the ramp the paddle sweeps its full stroke S in each period.
@@ -176,17 +181,7 @@ fn second_order_paddle_motion_is_consistent() {
         "{}",
         m.second_order
     );
-    // The velocity is the derivative of the displacement through and after the ramp (central
-    // differences, truncation h^2 |x'''| / 6 below 1e-8 m/s at h = 1e-4 s).
-    for t in [0.05, 0.4, 1.3, 2.0, 2.59, 2.61, 3.7, 8.0] {
-        let h = 1e-4;
-        let fd = (m.displacement(t + h) - m.displacement(t - h)) / (2.0 * h);
-        assert!(
-            (fd - m.velocity(t)).abs() < 1e-7,
-            "t = {t}: {fd} vs {}",
-            m.velocity(t)
-        );
-    }
+    velocity_is_the_derivative(&m);
     // After the ramp the displacement is the linear one less A2 sin(2 omega t).
     for t in [3.0, 4.321, 7.7] {
         let extra = m.displacement(t) - linear.displacement(t);
