@@ -500,7 +500,7 @@ pub enum CaseMotion {
     /// A piston wave maker for regular waves by linear theory (paper Eq. 24-26, the stroke from
     /// Dean & Dalrymple's transfer function, see [`crate::waves`]): the wall moves along
     /// `direction` by `x(t) = r(t) S (1 - cos(omega t)) / 2` (so over `[0, S]`, never behind its
-    /// start), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the velocity is the
+    /// start, with `order = 1`), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the velocity is the
     /// derivative of `x`. Exactly one of `wavelength` and `period` is given; gravity is
     /// [`crate::waves::G`]. With `order = 2` the paddle also makes Madsen's (1971) second-order
     /// motion, which cancels the free second harmonic of linear generation

@@ -14,7 +14,9 @@
 //!   time the front of the wave group needs to get there at the linear group velocity `c_g`, and
 //!   two more periods for the front to pass) to the end of the record. Heights and periods are
 //!   the zero up-crossing means over the complete waves in the window; the first-harmonic height
-//!   of a least-squares fit at the target period is given beside them.
+//!   of a least-squares fit at the target period is given beside them, and the periodic fit's
+//!   second harmonic next to Stokes's bound amplitude (a free second harmonic from the paddle
+//!   makes it beat along the channel).
 //! - **Height lost**: the first-harmonic height at the first gauge less that at the last gauge
 //!   before the damping zone, over the first (the zero up-crossing heights carry the surface's
 //!   particle noise).

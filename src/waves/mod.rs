@@ -107,17 +107,17 @@ pub fn piston_stroke(height: Real, k: Real, depth: Real) -> Real {
 /// height `height` (m) and wave number `k` (1/m) in water of depth `d` (m):
 /// `A2 = H^2 / (32 d) (3 cosh kd / sinh^3 kd - 2 / m1)`, `m1 = H / S` the piston transfer
 /// function ([`piston_stroke`]). A paddle at `(S / 2) sin(theta) + A2 sin(2 theta)` makes the
-/// wave of height `H` with Stokes's bound second harmonic and no free one. Negative where the
-/// bound harmonic is weaker than what the linear paddle's second-order motion makes (deeper
-/// water): the paddle then moves in the opposite phase.
+/// wave of height `H` with Stokes's bound second harmonic and no free one. Negative in deeper
+/// water (the paper's first wave train, kd = 2.09): the correction then moves in the opposite
+/// phase.
 pub fn madsen_second_order(height: Real, k: Real, depth: Real) -> Real {
     let kd = k * depth;
     let m1 = height / piston_stroke(height, k, depth);
     height * height / (32.0 * depth) * (3.0 * kd.cosh() / kd.sinh().powi(3) - 2.0 / m1)
 }
 
-/// The largest `H L^2 / d^3` for which Madsen's second-order theory holds, `8 pi^2 / 3`
-/// (Madsen 1971): beyond it the second harmonic is no longer small beside the first.
+/// The largest `H L^2 / d^3` (an Ursell number) for which Madsen's (1971) second-order
+/// theory holds, `8 pi^2 / 3`: his condition for the second-order terms to stay small.
 pub const MADSEN_URSELL_LIMIT: Real = 8.0 * std::f64::consts::PI * std::f64::consts::PI / 3.0;
 
 /// Amplitude (m) of the second harmonic bound to a regular wave of height `height` (m) and wave
@@ -270,8 +270,8 @@ impl PistonWaveMaker {
     }
 
     /// Paddle displacement from its rest position at time `t` (s), m: `r(t) 0.5 S (1 - cos omega
-    /// t)`, the ramp applied to Eq. 24's displacement. The paddle never moves behind its rest
-    /// position and, after the ramp, sweeps `[0, S]` as without one. (Ramping the velocity
+    /// t)`, the ramp applied to Eq. 24's displacement. Linear, the paddle never moves behind its
+    /// rest position and, after the ramp, sweeps `[0, S]` as without one. (Ramping the velocity
     /// instead would leave the paddle oscillating about a mean that the ramp sets, up to `S / 2`
     /// behind its rest position, where a flume's floor usually ends.) With the second order,
     /// plus `-r(t)^2 A2 sin(2 omega t)` ([`PistonWaveMaker::with_second_order`]).
