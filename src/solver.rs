@@ -619,10 +619,15 @@ impl Solver {
         None
     }
 
+    /// The step length (s) that [`Solver::step`] would take now: the time-step rule of the
+    /// parameters for the state's speed and acceleration.
+    pub fn next_dt(&self) -> Real {
+        timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default)
+    }
+
     /// Advances one step with the time-step rule of the parameters.
     pub fn step(&mut self) -> Result<StepReport, StepError> {
-        let dt = timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default);
-        self.step_with(dt)
+        self.step_with(self.next_dt())
     }
 
     /// Advances one step of length `dt` (s). On error nothing changes.

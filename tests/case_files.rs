@@ -591,3 +591,26 @@ fn a_solver_failure_is_one_line_and_leaves_readable_outputs() {
         .contains("frame_000000.vtp"));
     fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_shorter_than_its_first_step_ends_at_t_end() {
+    // The flat flume at dx = 0.05 m takes a first step of about 2.3 ms (the water at rest, the
+    // step set by gravity); a run to 1 ms must still end at 1 ms, with its last frame there,
+    // not one step past it.
+    let overrides = [
+        Override::new("parameters.dx", "0.05"),
+        Override::new("t_end", "0.001"),
+    ];
+    let (case, as_run) =
+        Case::load(&cases_dir().join("flume_second_order.toml"), &overrides).unwrap();
+    let dir = scratch("short_first_step");
+    let outcome = Run::start(&case, &as_run, &dir)
+        .unwrap()
+        .run(|_| {})
+        .unwrap();
+    assert_eq!(outcome.failure, None);
+    let reached = outcome.summary["t_reached"].as_f64().unwrap();
+    assert!((reached - 0.001).abs() < 1e-12, "ended at {reached} s");
+    assert_eq!(outcome.summary["frames"], 2);
+    fs::remove_dir_all(&dir).unwrap();
+}

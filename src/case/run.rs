@@ -721,6 +721,9 @@ impl Run {
         let result = match self.book.last_dt {
             Some(dt) if remaining <= dt * (1.0 + 1e-9) => self.solver.advance_to(target),
             Some(dt) if remaining < 2.0 * dt => self.solver.advance_to(t + 0.5 * remaining),
+            // The run's first step has no step before it: the solver's own choice tells whether
+            // the next frame or the end is within two steps (`advance_to` lands on it as above).
+            None if remaining < 2.0 * self.solver.next_dt() => self.solver.advance_to(target),
             _ => self.solver.step().map(|r| vec![r]),
         };
         let reports = match result {
