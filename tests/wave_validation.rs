@@ -118,6 +118,7 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
     std::fs::write(dir.join("probes.csv"), log).unwrap();
     let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
     let report = std::fs::read_to_string(&s.report).unwrap();
+    let mut read = 0;
     for (g, r) in &s.gauges {
         let r = r.as_ref().unwrap_or_else(|| panic!("{}: no waves", g.name));
         // Crest and trough are refined by a parabola through three samples 0.0032 periods
@@ -149,14 +150,25 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
             s2 += theory.elevation(g.x, t) * ph.sin();
         }
         let a2 = 2.0 * c2.hypot(s2) / n as f64;
-        assert!(
-            (r.second_harmonic - a2).abs() < 1e-6,
-            "{}: {} vs {a2}",
-            g.name,
-            r.second_harmonic
-        );
+        // Read over the window after the free second harmonic's front (at 0.62 m/s for
+        // T / 2 = 0.78 s), where that spans two periods: at 3 m, not at 9 m and beyond in 20 s.
+        let start = WaveTrainSetup::from_case(&case)
+            .unwrap()
+            .second_harmonic_start(g.x);
+        if start + 2.0 * theory.period <= 20.0 {
+            assert!(
+                (r.second_harmonic - a2).abs() < 1e-6,
+                "{}: {} vs {a2}",
+                g.name,
+                r.second_harmonic
+            );
+            read += 1;
+        } else {
+            assert!(r.second_harmonic.is_nan(), "{}", g.name);
+        }
         assert!(report.contains(&g.name));
     }
+    assert!(read >= 1, "no gauge's second harmonic was read");
     let (_, _, refl) = s.reflection.as_ref().unwrap();
     // A progressive wave: the second harmonic is bound (it travels at c, not at its own free
     // celerity), so the first-harmonic fit sees no reflected part but the leakage of a window

@@ -146,6 +146,17 @@ impl WaveTrainSetup {
         m.ramp + x.max(0.0) / self.group_velocity() + 2.0 * m.period()
     }
 
+    /// Start of the window of a gauge's second harmonic at `x`, s: the free second harmonic a
+    /// paddle makes runs at the group velocity of waves of period `T / 2`, slower than the
+    /// wave's, so the window starts when its front has passed, `ramp + x / c_g(T / 2) + T`.
+    pub fn second_harmonic_start(&self, x: Real) -> Real {
+        let m = &self.maker;
+        let cg2 = crate::waves::wave_number(0.5 * m.period(), m.depth, crate::waves::G)
+            .map(|k2| crate::waves::group_velocity(k2, m.depth, crate::waves::G))
+            .unwrap_or(Real::NAN);
+        m.ramp + x.max(0.0) / cg2 + m.period()
+    }
+
     /// True when a gauge at `x` lies before the damping zone.
     fn before_damping(&self, x: Real) -> bool {
         self.damping_start.map_or(true, |s| x < s)
@@ -211,8 +222,10 @@ pub struct GaugeResult {
     /// Crest-to-trough height of the periodic part of the record, its first
     /// [`PERIODIC_HARMONICS`] harmonics at the target period fitted by least squares, m.
     pub periodic_height: Real,
-    /// Amplitude of the periodic fit's second harmonic, m: constant along the flume where only
-    /// the bound harmonic is there, beating where the paddle also made a free one.
+    /// Amplitude of the second harmonic, m, from the periodic fit over the window from
+    /// [`WaveTrainSetup::second_harmonic_start`] to the end of the record (NaN when that is
+    /// shorter than two periods): constant along the flume where only the bound harmonic is
+    /// there, beating where the paddle also made a free one.
     pub second_harmonic: Real,
     /// Mean level in the window less the still-water depth, m.
     pub mean_level: Real,
@@ -312,9 +325,18 @@ fn gauge_result(
     let harmonic = harmonic_fit(&t, &v, setup.maker.period())
         .map(|f| f.height)
         .unwrap_or(Real::NAN);
-    let (periodic, second) = periodic_fit(&t, &v, setup.maker.period(), PERIODIC_HARMONICS)
-        .map(|f| (f.height, f.amplitudes.get(1).copied().unwrap_or(Real::NAN)))
-        .unwrap_or((Real::NAN, Real::NAN));
+    let periodic = periodic_fit(&t, &v, setup.maker.period(), PERIODIC_HARMONICS)
+        .map(|f| f.height)
+        .unwrap_or(Real::NAN);
+    let w2 = (setup.second_harmonic_start(g.x), end);
+    let second = if w2.1 - w2.0 >= 2.0 * setup.maker.period() {
+        let (t2, v2) = window(&table.t, column(table, &g.name)?, w2);
+        periodic_fit(&t2, &v2, setup.maker.period(), PERIODIC_HARMONICS)
+            .map(|f| f.amplitudes.get(1).copied().unwrap_or(Real::NAN))
+            .unwrap_or(Real::NAN)
+    } else {
+        Real::NAN
+    };
     Ok(Some(GaugeResult {
         gauge: g.clone(),
         window: w,
@@ -707,13 +729,15 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
     let _ = writeln!(
         o,
         "Second harmonic: Stokes's bound amplitude {:.2} mm; a free second harmonic from the \
-         paddle would beat against it with a period of {:.3} m along the flume, reaching a \
-         gauge at x from the ramp's end at its group velocity, {:.3} m/s (the gauges' windows \
-         below follow the wave's group velocity, {:.3} m/s).\n",
+         paddle would beat against it with a period of {:.3} m along the flume. It runs at \
+         {:.3} m/s (the wave at {:.3} m/s), so the gauges' second harmonic below is fitted from \
+         `ramp + x / {:.3} m/s + T` to the end of the record ('-' where that is shorter than \
+         two periods).\n",
         1e3 * bound,
         beat,
         group,
-        s.setup.group_velocity()
+        s.setup.group_velocity(),
+        group
     );
     let _ = writeln!(o, "## Gauges\n");
     let _ = writeln!(
@@ -740,7 +764,7 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
             Some(r) => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.2} | {:+.4} |",
+                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {} | {:+.4} |",
                     g.name,
                     g.x,
                     r.window.0,
@@ -754,7 +778,11 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
                     pct(r.periodic_height / m.height - 1.0),
                     r.harmonic_height,
                     pct(r.harmonic_height / m.height - 1.0),
-                    1e3 * r.second_harmonic,
+                    if r.second_harmonic.is_finite() {
+                        format!("{:.2}", 1e3 * r.second_harmonic)
+                    } else {
+                        "-".to_string()
+                    },
                     r.mean_level
                 );
             }
