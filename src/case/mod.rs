@@ -500,8 +500,8 @@ pub enum CaseMotion {
     /// A piston wave maker for regular waves by linear theory (paper Eq. 24-26, the stroke from
     /// Dean & Dalrymple's transfer function, see [`crate::waves`]): the wall moves along
     /// `direction` by `x(t) = r(t) S (1 - cos(omega t)) / 2` (so over `[0, S]`, never behind its
-    /// start, with `order = 1`), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the velocity is the
-    /// derivative of `x`. Exactly one of `wavelength` and `period` is given; gravity is
+    /// start, with `order = 1`), `r` rising as `(1 - cos(pi t / ramp)) / 2` over `ramp` s; the
+    /// velocity is the derivative of `x`. Exactly one of `wavelength` and `period` is given; gravity is
     /// [`crate::waves::G`]. With `order = 2` the paddle also makes Madsen's (1971) second-order
     /// motion, which cancels the free second harmonic of linear generation
     /// ([`crate::waves::PistonWaveMaker::with_second_order`]).
@@ -578,12 +578,8 @@ impl CaseMotion {
             (None, Some(t)) => PistonWaveMaker::from_period(*wave_height, *t, *depth, *ramp, G),
             _ => return Err("give exactly one of `wavelength` and `period`".to_string()),
         }
-        .map_err(|e| e.to_string())?;
-        match order {
-            1 => Ok(Some(m)),
-            2 => m.with_second_order().map(Some).map_err(|e| e.to_string()),
-            _ => Err(format!("`order` must be 1 or 2, got {order}")),
-        }
+        .and_then(|m| m.with_order(i64::from(*order)));
+        m.map(Some).map_err(|e| e.to_string())
     }
 
     /// The wall id it moves.

@@ -107,16 +107,8 @@ pub unsafe extern "C" fn mdbc_piston_init(
     guard!({
         let o = out(piston_out, "piston_out")?;
         let m = PistonWaveMaker::from_period(height, period, depth, ramp, gravity)
+            .and_then(|m| m.with_order(i64::from(order)))
             .map_err(|e| invalid(e.to_string()))?;
-        let m = match order {
-            1 => m,
-            2 => m.with_second_order().map_err(|e| invalid(e.to_string()))?,
-            _ => {
-                return Err(invalid(format!(
-                    "`order` must be 1 (linear) or 2 (Madsen's second order), got {order}"
-                )))
-            }
-        };
         let p = MdbcPiston::from(m);
         // Inputs of extreme size can give a stroke or amplitude that is not finite.
         p.maker()?;

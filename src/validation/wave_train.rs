@@ -151,10 +151,21 @@ impl WaveTrainSetup {
     /// wave's, so the window starts when its front has passed, `ramp + x / c_g(T / 2) + T`.
     pub fn second_harmonic_start(&self, x: Real) -> Real {
         let m = &self.maker;
-        let cg2 = crate::waves::wave_number(0.5 * m.period(), m.depth, crate::waves::G)
-            .map(|k2| crate::waves::group_velocity(k2, m.depth, crate::waves::G))
-            .unwrap_or(Real::NAN);
-        m.ramp + x.max(0.0) / cg2 + m.period()
+        m.ramp + x.max(0.0) / self.free_second_harmonic().1 + m.period()
+    }
+
+    /// Wave number (1/m) and group velocity (m/s) of a free second harmonic, a linear wave of
+    /// period `T / 2` (NaN for a period the dispersion relation refuses).
+    pub fn free_second_harmonic(&self) -> (Real, Real) {
+        let m = &self.maker;
+        crate::waves::wave_number(0.5 * m.period(), m.depth, crate::waves::G)
+            .map(|k2| {
+                (
+                    k2,
+                    crate::waves::group_velocity(k2, m.depth, crate::waves::G),
+                )
+            })
+            .unwrap_or((Real::NAN, Real::NAN))
     }
 
     /// True when a gauge at `x` lies before the damping zone.
@@ -718,14 +729,8 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
         th.eulerian_current,
     );
     let bound = crate::waves::stokes_second_harmonic(m.height, m.k, m.depth);
-    let (beat, group) = crate::waves::wave_number(m.period() / 2.0, m.depth, crate::waves::G)
-        .map(|k2| {
-            (
-                2.0 * std::f64::consts::PI / (k2 - 2.0 * m.k),
-                crate::waves::group_velocity(k2, m.depth, crate::waves::G),
-            )
-        })
-        .unwrap_or((Real::NAN, Real::NAN));
+    let (k2, group) = s.setup.free_second_harmonic();
+    let beat = 2.0 * std::f64::consts::PI / (k2 - 2.0 * m.k);
     let _ = writeln!(
         o,
         "Second harmonic: Stokes's bound amplitude {:.2} mm; a free second harmonic from the \

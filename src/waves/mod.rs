@@ -229,6 +229,22 @@ impl PistonWaveMaker {
         Ok(self)
     }
 
+    /// The same waves made by wave-maker theory of order `order`: 1 is linear generation (as
+    /// built), 2 adds Madsen's second-order motion ([`PistonWaveMaker::with_second_order`]).
+    ///
+    /// # Errors
+    ///
+    /// Another order, or the limit of [`PistonWaveMaker::with_second_order`].
+    pub fn with_order(self, order: i64) -> Result<Self, WaveError> {
+        match order {
+            1 => Ok(self),
+            2 => self.with_second_order(),
+            _ => Err(WaveError(format!(
+                "`order` must be 1 (linear) or 2 (Madsen's second order), got {order}"
+            ))),
+        }
+    }
+
     /// Wave period `2 pi / omega` in s.
     pub fn period(&self) -> Real {
         2.0 * std::f64::consts::PI / self.omega
