@@ -690,24 +690,30 @@ impl Solver {
         })
     }
 
-    /// Steps until the time reaches `t_end` (s), landing on it exactly: when less than two
-    /// steps remain, the rest is split into two equal steps, so no step is shorter than half the
-    /// chosen one (a sliver of a step would scale the PPE source, which goes with 1 / dt and
-    /// 1 / dt^2, far beyond its usual size).
+    /// The length (s) of the next step towards `target` (s), so that the steps land on it
+    /// exactly: the time-step rule's choice ([`Solver::next_dt`]) while two or more of those
+    /// remain, half the rest while one to two remain, the rest within one. No step is then
+    /// shorter than half the chosen one, but for a target closer than that (a sliver of a step
+    /// would scale the PPE source, which goes with 1 / dt and 1 / dt^2, far beyond its usual
+    /// size). A target at or before the present time gets the chosen step.
+    pub fn dt_towards(&self, target: Real) -> Real {
+        let chosen = self.next_dt();
+        let remaining = target - self.time;
+        if remaining <= 0.0 || remaining >= 2.0 * chosen {
+            chosen
+        } else if remaining <= chosen * (1.0 + 1e-9) {
+            remaining
+        } else {
+            0.5 * remaining
+        }
+    }
+
+    /// Steps until the time reaches `t_end` (s), landing on it exactly, each step of the length
+    /// [`Solver::dt_towards`] gives.
     pub fn advance_to(&mut self, t_end: Real) -> Result<Vec<StepReport>, StepError> {
         let mut reports = Vec::new();
         while self.time < t_end - 1e-12 {
-            let chosen =
-                timestep::choose(&self.params, self.v_max, self.a_max, self.dt_max_default);
-            let remaining = t_end - self.time;
-            let dt = if remaining <= chosen {
-                remaining
-            } else if remaining < 2.0 * chosen {
-                0.5 * remaining
-            } else {
-                chosen
-            };
-            reports.push(self.step_with(dt)?);
+            reports.push(self.step_with(self.dt_towards(t_end))?);
         }
         Ok(reports)
     }

@@ -614,3 +614,69 @@ fn a_run_shorter_than_its_first_step_ends_at_t_end() {
     assert_eq!(outcome.summary["frames"], 2);
     fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_lands_on_its_frames_without_sliver_steps() {
+    // The shipped dam break at dx = 20 mm to 0.3 s, a frame every 0.02 s. One `advance` is one
+    // step, of the time-step rule's length, half the rest before a frame, or the rest: never
+    // shorter than half the shorter of the lengths the rule chose for it and for the step
+    // before (the rest after a step of the rule's length is at least that length, the rest
+    // after a half is the other half). Before the rule was the solver's, this run landed
+    // 6.2 us short of the frame at 0.26 s with a step of the rule's 2.2 ms and took the 6.2 us
+    // as a step of its own, which scales the PPE's volume-error source by 1 / dt^2.
+    let overrides = [
+        Override::new("parameters.dx", "0.02"),
+        Override::new("t_end", "0.3"),
+    ];
+    let (case, as_run) =
+        Case::load(&cases_dir().join("dambreak_lobovsky.toml"), &overrides).unwrap();
+    assert_eq!(case.output.frame_interval, 0.02);
+    let dir = scratch("landings");
+    let mut run = Run::start(&case, &as_run, &dir).unwrap();
+    let mut chosen_before = f64::INFINITY;
+    let mut shortest = f64::INFINITY;
+    let mut times = Vec::new();
+    let mut multi_step = 0;
+    while !run.finished() {
+        let (t0, steps0, chosen) = (
+            run.solver().time(),
+            run.solver().steps(),
+            run.solver().next_dt(),
+        );
+        run.advance().unwrap().unwrap();
+        let dt = run.solver().time() - t0;
+        multi_step += usize::from(run.solver().steps() != steps0 + 1);
+        let floor = 0.5 * chosen.min(chosen_before);
+        assert!(
+            dt >= floor * (1.0 - 1e-9),
+            "a step of {dt:e} s at t = {t0} s, the rule's {chosen:e} s (before: {chosen_before:e} s)"
+        );
+        shortest = shortest.min(dt / chosen);
+        chosen_before = chosen;
+        times.push(run.solver().time());
+    }
+    assert_eq!(multi_step, 0, "advances of more than one step");
+    let outcome = run.finish(None).unwrap();
+    assert_eq!(
+        outcome.summary["frames"], 16,
+        "frames at 0, 0.02, ..., 0.3 s"
+    );
+    let rows = fs::read_to_string(dir.join("probes.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(
+        rows,
+        times.len() + 2,
+        "a header, the row at t = 0 and one row per step"
+    );
+    for k in 1..=15 {
+        let frame = k as f64 * 0.02;
+        assert!(
+            times.iter().any(|&t| (t - frame).abs() < 1e-12),
+            "no step ends at the frame time {frame} s"
+        );
+    }
+    assert!(shortest > 0.25, "shortest step {shortest} of the rule's");
+    fs::remove_dir_all(&dir).unwrap();
+}

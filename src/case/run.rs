@@ -705,8 +705,8 @@ impl Run {
         Ok(path)
     }
 
-    /// Takes the next step (or the steps that land on the next frame time), then writes the
-    /// probe row, frame and checkpoint that are due. A step failure is returned as `Ok(Err)`,
+    /// Takes the next step (its length from [`Solver::dt_towards`] the next frame time, so that
+    /// the steps land on it), then writes the probe row, frame and checkpoint that are due. A step failure is returned as `Ok(Err)`,
     /// with the solver left at its last good state; an output failure as `Err`.
     pub fn advance(&mut self) -> Result<Result<(), String>, RunError> {
         let t = self.solver.time();
@@ -716,28 +716,19 @@ impl Run {
                 .set_wall_velocity(m.wall(), m.velocity(t))
                 .map_err(RunError::Setup)?;
         }
-        let target = self.next_frame_time();
-        let remaining = target - t;
-        let result = match self.book.last_dt {
-            Some(dt) if remaining <= dt * (1.0 + 1e-9) => self.solver.advance_to(target),
-            Some(dt) if remaining < 2.0 * dt => self.solver.advance_to(t + 0.5 * remaining),
-            // The run's first step has no step before it: the solver's own choice tells whether
-            // the next frame or the end is within two steps (`advance_to` lands on it as above).
-            None if remaining < 2.0 * self.solver.next_dt() => self.solver.advance_to(target),
-            _ => self.solver.step().map(|r| vec![r]),
-        };
-        let reports = match result {
+        // One step, towards the next frame (or the end), so that the steps land on it: the
+        // wall motions above are the step's own, and the probes below see every step.
+        let dt = self.solver.dt_towards(self.next_frame_time());
+        let r = match self.solver.step_with(dt) {
             Ok(r) => r,
             Err(e) => return Ok(Err(e.to_string())),
         };
-        for r in &reports {
-            self.session_steps += 1;
-            self.book.iterations_sum += r.ppe_iterations as u64;
-            self.book.iterations_max = self.book.iterations_max.max(r.ppe_iterations as u64);
-            self.book.last_dt = Some(r.dt);
-            self.book.fluid_removed += r.n_removed as u64;
-            self.last_report = Some(*r);
-        }
+        self.session_steps += 1;
+        self.book.iterations_sum += r.ppe_iterations as u64;
+        self.book.iterations_max = self.book.iterations_max.max(r.ppe_iterations as u64);
+        self.book.last_dt = Some(r.dt);
+        self.book.fluid_removed += r.n_removed as u64;
+        self.last_report = Some(r);
         let time = self.solver.time();
         let o = &self.case.output;
         let (pi, fi, ci) = (o.probe_interval, o.frame_interval, o.checkpoint_interval);
