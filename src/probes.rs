@@ -32,8 +32,76 @@
 //! ```
 
 use crate::geometry::{FluidSide, Wall};
+use crate::kernel::Kernel;
 use crate::math::{perp, Real, Vector};
+use crate::neighbours::CellGrid;
 use crate::solver::Solver;
+
+/// Point readings of one state of a solver, for many points: [`Solver::pressure_at`] and
+/// [`Solver::velocity_at`] bit for bit (the same particles, summed in the same order), found
+/// through a cell grid of the particles built once instead of a scan of every particle per
+/// point. A wall-force probe reads a pressure every `dx / 2` along its wall (about 1,900 points
+/// on the breakwater cases' floor and wall at dx = 5 mm): with a scan of 52k particles per
+/// point, that was 42 % of a step.
+pub struct PointSampler<'a> {
+    solver: &'a Solver,
+    grid: std::cell::OnceCell<CellGrid>,
+}
+
+impl<'a> PointSampler<'a> {
+    /// A sampler of `solver`'s present state. The grid (the particles, fluid and dummies, in
+    /// cells one kernel support wide) is built at the first reading.
+    pub fn new(solver: &'a Solver) -> Self {
+        Self {
+            solver,
+            grid: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// The particles within one kernel support of `x` that `keep` accepts, with their kernel
+    /// weights, in increasing index order (the order of a scan).
+    fn near(&self, x: Vector, keep: impl Fn(usize) -> bool) -> Vec<(usize, Real)> {
+        let kernel = self.solver.kernel();
+        let s = kernel.support();
+        let position = &self.solver.particles().position;
+        let grid = self.grid.get_or_init(|| CellGrid::build(position, s));
+        let mut near = Vec::new();
+        grid.for_each_candidate(&x, |i| {
+            if keep(i) {
+                let d = (position[i] - x).norm();
+                if d < s {
+                    near.push((i, kernel.w(d)));
+                }
+            }
+        });
+        near.sort_unstable_by_key(|&(i, _)| i);
+        near
+    }
+
+    /// [`Solver::pressure_at`] at `x`.
+    pub fn pressure_at(&self, x: Vector) -> Option<Real> {
+        let p = self.solver.particles();
+        let active = &self.solver.boundary().active;
+        let nf = p.n_fluid;
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, w) in self.near(x, |i| i < nf || active[i - nf]) {
+            num += w * p.pressure[i];
+            den += w;
+        }
+        (den > 0.0).then(|| num / den)
+    }
+
+    /// [`Solver::velocity_at`] at `x`.
+    pub fn velocity_at(&self, x: Vector) -> Option<Vector> {
+        let p = self.solver.particles();
+        let (mut num, mut den) = (Vector::zeros(), 0.0);
+        for (i, w) in self.near(x, |i| i < p.n_fluid) {
+            num += p.velocity[i] * w;
+            den += w;
+        }
+        (den > 0.0).then(|| num / den)
+    }
+}
 
 /// A component of a vector quantity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -196,13 +264,26 @@ pub fn pressure(solver: &Solver, point: Vector, size: Real, along: Vector) -> Op
     if !(size > 0.0) {
         return solver.pressure_at(point);
     }
-    let dx = solver.parameters().dx;
+    sensor_pressure(&PointSampler::new(solver), point, size, along)
+}
+
+/// [`pressure`] read through a sampler of the solver's state.
+fn sensor_pressure(
+    sampler: &PointSampler<'_>,
+    point: Vector,
+    size: Real,
+    along: Vector,
+) -> Option<Real> {
+    if !(size > 0.0) {
+        return sampler.pressure_at(point);
+    }
+    let dx = sampler.solver.parameters().dx;
     let n = ((size / (0.25 * dx)).ceil() as usize).max(3);
     let t = along.try_normalize(0.0).unwrap_or(Vector::new(0.0, 1.0));
     let (mut sum, mut wet) = (0.0, 0usize);
     for k in 0..n {
         let s = size * ((k as Real + 0.5) / n as Real - 0.5);
-        if let Some(p) = solver.pressure_at(point + t * s) {
+        if let Some(p) = sampler.pressure_at(point + t * s) {
             sum += p;
             wet += 1;
         }
@@ -254,6 +335,11 @@ pub fn surge_front(
 /// pressure of [`Solver::pressure_at`], zero at dry samples. On a floor under still water of
 /// depth `H` and length `L` this is `(0, -rho g H L)`.
 pub fn wall_force(solver: &Solver, wall: &Wall, displacement: Vector) -> Vector {
+    sampled_wall_force(&PointSampler::new(solver), wall, displacement)
+}
+
+/// [`wall_force`] read through a sampler of the solver's state.
+fn sampled_wall_force(sampler: &PointSampler<'_>, wall: &Wall, displacement: Vector) -> Vector {
     let side = match wall.fluid_side {
         FluidSide::Left => 1.0,
         FluidSide::Right => -1.0,
@@ -264,7 +350,7 @@ pub fn wall_force(solver: &Solver, wall: &Wall, displacement: Vector) -> Vector 
         (true, n) => n,
         (false, n) => n - 1,
     };
-    let piece = 0.5 * solver.parameters().dx;
+    let piece = 0.5 * sampler.solver.parameters().dx;
     let mut force = Vector::zeros();
     for s in 0..n_seg {
         let a = wall.points[s] + displacement;
@@ -278,7 +364,7 @@ pub fn wall_force(solver: &Solver, wall: &Wall, displacement: Vector) -> Vector 
         let ds = len / m as Real;
         for k in 0..m {
             let x = a + t * ((k as Real + 0.5) / m as Real);
-            if let Some(p) = solver.pressure_at(x) {
+            if let Some(p) = sampler.pressure_at(x) {
                 force -= normal * (p * ds);
             }
         }
@@ -386,8 +472,16 @@ impl ProbeSet {
 
     /// Reads one probe; `None` when dry.
     pub fn read(&self, solver: &Solver, probe: &Probe) -> Option<Real> {
+        self.read_with(&PointSampler::new(solver), probe)
+    }
+
+    /// Reads one probe through a sampler of the solver's state.
+    fn read_with(&self, sampler: &PointSampler<'_>, probe: &Probe) -> Option<Real> {
+        let solver = sampler.solver;
         match probe {
-            Probe::Pressure { point, size, along } => pressure(solver, *point, *size, *along),
+            Probe::Pressure { point, size, along } => {
+                sensor_pressure(sampler, *point, *size, *along)
+            }
             Probe::Elevation { x } => solver.surface_elevation(*x),
             Probe::Front {
                 floor,
@@ -396,14 +490,18 @@ impl ProbeSet {
                 from,
             } => surge_front(solver, *floor, *band, *gap, *from),
             Probe::Velocity { point, component } => {
-                solver.velocity_at(*point).map(|v| match component {
+                sampler.velocity_at(*point).map(|v| match component {
                     Component::X => v.x,
                     Component::Y => v.y,
                 })
             }
             Probe::WallForce { wall, component } => {
                 let w = self.walls.iter().position(|w| w.id == *wall)?;
-                let f = wall_force(solver, &self.walls[w], self.tracker.displacement(solver, w));
+                let f = sampled_wall_force(
+                    sampler,
+                    &self.walls[w],
+                    self.tracker.displacement(solver, w),
+                );
                 Some(match component {
                     Component::X => f.x,
                     Component::Y => f.y,
@@ -414,9 +512,10 @@ impl ProbeSet {
 
     /// Reads every probe, in column order; NaN where dry.
     pub fn sample(&self, solver: &Solver) -> Vec<Real> {
+        let sampler = PointSampler::new(solver);
         self.probes
             .iter()
-            .map(|p| self.read(solver, &p.probe).unwrap_or(Real::NAN))
+            .map(|p| self.read_with(&sampler, &p.probe).unwrap_or(Real::NAN))
             .collect()
     }
 }

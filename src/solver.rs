@@ -388,6 +388,12 @@ impl Solver {
         &self.boundary
     }
 
+    /// The smoothing kernel (its support is the reach of the point readings
+    /// [`Solver::pressure_at`] and [`Solver::velocity_at`]).
+    pub fn kernel(&self) -> &WendlandC2 {
+        &self.kernel
+    }
+
     /// Replaces the PPE solver (for example with the PETSc backend).
     pub fn set_linear_solver(&mut self, solver: Box<dyn LinearSolver>) {
         self.linear = solver;
@@ -539,7 +545,8 @@ impl Solver {
 
     /// Pressure at a point in Pa, by a Shepard average over the fluid and active dummy particles
     /// within one kernel support (what a sensor of that size reads). `None` when no particle is
-    /// that close (the point is dry).
+    /// that close (the point is dry). This scans every particle; for many points of one state,
+    /// [`crate::probes::PointSampler`] reads the same values, bit for bit, from a cell grid.
     pub fn pressure_at(&self, x: Vector) -> Option<Real> {
         let p = &self.particles;
         let s = self.kernel.support();
@@ -559,7 +566,8 @@ impl Solver {
     }
 
     /// Fluid velocity at a point in m/s, by a Shepard average over the fluid particles within one
-    /// kernel support. `None` when no fluid particle is that close (the point is dry).
+    /// kernel support. `None` when no fluid particle is that close (the point is dry). As
+    /// [`Solver::pressure_at`], this scans every particle ([`crate::probes::PointSampler`]).
     pub fn velocity_at(&self, x: Vector) -> Option<Vector> {
         let p = &self.particles;
         let s = self.kernel.support();

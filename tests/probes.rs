@@ -1,0 +1,114 @@
+//! The probes' point readings through a cell grid ([`PointSampler`]) against the solver's scans
+//! of every particle ([`Solver::pressure_at`], [`Solver::velocity_at`]): the same values, bit
+//! for bit, on a moving state with dry points, points outside the tank and inactive dummies.
+
+use mdbc_isph::geometry::presets;
+use mdbc_isph::probes::{NamedProbe, PointSampler, Probe, ProbeSet};
+use mdbc_isph::{Parameters, Solver, Vector};
+
+/// The coarse dam break 0.45 s after release, just after the impact on the far wall: water
+/// running up the wall, dry and wet floor, dummies near the water active and the others not.
+fn state() -> Solver {
+    let params = Parameters {
+        dx: 0.02,
+        ..Parameters::default()
+    };
+    let mut s = Solver::new(params, &presets::lobovsky_tank()).expect("valid case");
+    s.advance_to(0.45).expect("steps");
+    s
+}
+
+#[test]
+fn the_sampler_reads_what_the_scans_read() {
+    let s = state();
+    let active = &s.boundary().active;
+    assert!(
+        active.iter().any(|&a| a) && active.iter().any(|&a| !a),
+        "the state must have active and inactive dummies"
+    );
+    let sampler = PointSampler::new(&s);
+    let (mut wet, mut dry) = (0, 0);
+    // Every 7 mm (not a divisor of the 20 mm spacing, so points fall everywhere in a cell) from
+    // 0.1 m outside the tank's walls to 0.1 m beyond them.
+    for a in 0..=260 {
+        for b in 0..=114 {
+            let x = Vector::new(-0.1 + 0.007 * a as f64, -0.1 + 0.007 * b as f64);
+            let p = sampler.pressure_at(x);
+            assert_eq!(
+                p.map(f64::to_bits),
+                s.pressure_at(x).map(f64::to_bits),
+                "p at {x:?}"
+            );
+            let v = sampler.velocity_at(x);
+            let v0 = s.velocity_at(x);
+            assert_eq!(
+                v.map(|v| (v.x.to_bits(), v.y.to_bits())),
+                v0.map(|v| (v.x.to_bits(), v.y.to_bits())),
+                "v at {x:?}"
+            );
+            if p.is_some() {
+                wet += 1;
+            } else {
+                dry += 1;
+            }
+        }
+    }
+    assert!(wet > 1000 && dry > 1000, "{wet} wet and {dry} dry points");
+}
+
+#[test]
+fn a_probe_set_reads_the_scans_values() {
+    // The wall force is the sum of pressures every dx / 2 along the wall; read through the probe
+    // set's sampler it must equal the same sum of the solver's scans, in the same order.
+    let s = state();
+    let geometry = presets::lobovsky_tank();
+    let probes = ProbeSet::new(
+        &s,
+        &geometry.walls,
+        vec![
+            NamedProbe::new("p", Probe::pressure(Vector::new(1.61, 0.015))),
+            NamedProbe::new(
+                "fx",
+                Probe::WallForce {
+                    wall: geometry.walls[0].id,
+                    component: mdbc_isph::probes::Component::X,
+                },
+            ),
+        ],
+    )
+    .unwrap();
+    let values = probes.sample(&s);
+    assert_eq!(
+        values[0].to_bits(),
+        s.pressure_at(Vector::new(1.61, 0.015)).unwrap().to_bits()
+    );
+    let wall = &geometry.walls[0];
+    let mut fx = 0.0;
+    let n = wall.points.len();
+    let segments = if wall.closed { n } else { n - 1 };
+    for k in 0..segments {
+        let a = wall.points[k];
+        let t = wall.points[(k + 1) % n] - a;
+        let len = t.norm();
+        let side = match wall.fluid_side {
+            mdbc_isph::geometry::FluidSide::Left => 1.0,
+            mdbc_isph::geometry::FluidSide::Right => -1.0,
+        };
+        let normal_x = -t.y * (side / len);
+        let m = (len / (0.5 * 0.02)).ceil().max(1.0) as usize;
+        let ds = len / m as f64;
+        for j in 0..m {
+            let x = a + t * ((j as f64 + 0.5) / m as f64);
+            if let Some(p) = s.pressure_at(x) {
+                fx -= normal_x * (p * ds);
+            }
+        }
+    }
+    assert!(fx.abs() > 100.0, "the wall carries a load: {fx} N/m");
+    assert_eq!(
+        values[1].to_bits(),
+        fx.to_bits(),
+        "{} against {fx}",
+        values[1]
+    );
+}
