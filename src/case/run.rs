@@ -706,8 +706,9 @@ impl Run {
     }
 
     /// Takes the next step (its length from [`Solver::dt_towards`] the next frame time, so that
-    /// the steps land on it), then writes the probe row, frame and checkpoint that are due. A step failure is returned as `Ok(Err)`,
-    /// with the solver left at its last good state; an output failure as `Err`.
+    /// the steps land on it), then writes the probe row, frame and checkpoint that are due. A
+    /// step failure is returned as `Ok(Err)`, with the solver left at its last good state; an
+    /// output failure as `Err`.
     pub fn advance(&mut self) -> Result<Result<(), String>, RunError> {
         let t = self.solver.time();
         let motions: Vec<CaseMotion> = self.case.motions.clone();
