@@ -537,6 +537,24 @@ static void test_solver(MdbcSolver *s) {
     CHECK(isnan(value));
     EXPECT(mdbc_solver_pressure_at(s, 0.2, 0.02, &value), MDBC_STATUS_OK);
     CHECK(value > 0.0 && value < 2.0 * 1000.0 * 9.81 * 0.1);
+    /* Many points at once: the single readings bit for bit, NaN where dry; bad input writes
+       nothing. */
+    {
+        const double pts[6] = {0.2, 0.02, 5.0, 5.0, 0.1, 0.05};
+        const double bad[4] = {0.2, 0.02, NAN, 0.02};
+        double many[3] = {-1.0, -1.0, -1.0};
+        double one = 0.0;
+        EXPECT(mdbc_solver_pressures_at(NULL, pts, 3, many), MDBC_STATUS_NULL_POINTER);
+        EXPECT_S(s, mdbc_solver_pressures_at(s, NULL, 3, many), MDBC_STATUS_NULL_POINTER);
+        EXPECT_S(s, mdbc_solver_pressures_at(s, pts, 3, NULL), MDBC_STATUS_NULL_POINTER);
+        EXPECT_S(s, mdbc_solver_pressures_at(s, bad, 2, many), MDBC_STATUS_INVALID_ARGUMENT);
+        CHECK(many[0] == -1.0 && many[1] == -1.0 && many[2] == -1.0);
+        EXPECT(mdbc_solver_pressures_at(s, NULL, 0, many), MDBC_STATUS_OK);
+        EXPECT(mdbc_solver_pressures_at(s, pts, 3, many), MDBC_STATUS_OK);
+        CHECK(many[0] == value && isnan(many[1]));
+        EXPECT(mdbc_solver_pressure_at(s, 0.1, 0.05, &one), MDBC_STATUS_OK);
+        CHECK(many[2] == one);
+    }
     EXPECT(mdbc_solver_surface_elevation(NULL, 0.2, &value), MDBC_STATUS_NULL_POINTER);
     EXPECT_S(s, mdbc_solver_surface_elevation(s, 0.2, NULL), MDBC_STATUS_NULL_POINTER);
     EXPECT_S(s, mdbc_solver_surface_elevation(s, NAN, &value), MDBC_STATUS_INVALID_ARGUMENT);

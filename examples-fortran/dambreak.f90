@@ -4,6 +4,7 @@
 program dambreak
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t, c_size_t
   use, intrinsic :: iso_fortran_env, only: error_unit, output_unit
+  use, intrinsic :: ieee_arithmetic, only: ieee_is_nan
   use mdbc_isph
   implicit none
 
@@ -17,6 +18,7 @@ program dambreak
   type(mdbc_step_report_t) :: step_report
   type(mdbc_piston_t) :: paddle
   real(c_double) :: tank(2, 4), p, eta, fx, fy, t_checkpoint, t_now, x_paddle, u_paddle
+  real(c_double) :: many(2)
   real(c_double), allocatable :: positions(:, :), velocities(:, :), pressure(:)
   integer(c_int32_t), allocatable :: kind(:)
   logical, allocatable :: free_surface(:)
@@ -131,6 +133,19 @@ program dambreak
   end if
   open (newunit=i, file='dambreak_fortran.ckpt', status='old')
   close (i, status='delete')
+  ! Many pressures at once: the single readings bit for bit, NaN at a dry point.
+  call solver%pressures_at([0.01_c_double, 5.0_c_double], [0.01_c_double, 5.0_c_double], &
+    many, stat, errmsg)
+  call solver%pressure_at(0.01_c_double, 0.01_c_double, p)
+  if (stat /= MDBC_STATUS_OK .or. many(1) /= p .or. .not. ieee_is_nan(many(2))) then
+    write (error_unit, '(a)') 'dambreak: pressures_at disagrees with pressure_at'
+    error stop 1
+  end if
+  call solver%pressures_at([0.01_c_double], [0.01_c_double, 0.02_c_double], many, stat)
+  if (stat /= MDBC_STATUS_INVALID_ARGUMENT) then
+    write (error_unit, '(a)') 'dambreak: pressures_at took arrays of different sizes'
+    error stop 1
+  end if
   ! HDF5 output, where the library has it: a frame and a row of two probes.
   call h5%create(solver, 'dambreak_fortran.h5', [character(len=7) :: 'p_floor', 'eta'], &
     stat, errmsg)

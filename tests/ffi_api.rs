@@ -596,6 +596,52 @@ fn still_tank_through_the_abi() {
         MdbcStatus::InvalidArgument,
         "`x`",
     );
+    // Many points at once: each the single reading, bit for bit; NaN where dry; a bad point
+    // fails the call with nothing written.
+    let points: Vec<f64> = (0..40)
+        .flat_map(|k| [0.025 * k as f64 - 0.05, 0.02 * k as f64])
+        .collect();
+    let mut many = vec![-1.0; 40];
+    assert_eq!(
+        unsafe { mdbc_solver_pressures_at(s, points.as_ptr(), 40, many.as_mut_ptr()) },
+        MdbcStatus::Ok
+    );
+    let mut dry = 0;
+    for (k, &got) in many.iter().enumerate() {
+        let mut one = 0.0;
+        let status =
+            unsafe { mdbc_solver_pressure_at(s, points[2 * k], points[2 * k + 1], &mut one) };
+        if status == MdbcStatus::Dry {
+            assert!(
+                got.is_nan(),
+                "point {k}: {got} where the single reading is dry"
+            );
+            dry += 1;
+        } else {
+            assert_eq!(status, MdbcStatus::Ok);
+            assert_eq!(got.to_bits(), one.to_bits(), "point {k}");
+        }
+    }
+    assert!(dry > 0 && dry < 40, "{dry} dry points of 40");
+    let mut bad = points.clone();
+    bad[11] = f64::INFINITY;
+    let mut untouched = vec![-1.0; 40];
+    expect(
+        unsafe { mdbc_solver_pressures_at(s, bad.as_ptr(), 40, untouched.as_mut_ptr()) },
+        MdbcStatus::InvalidArgument,
+        "point 5",
+    );
+    assert!(untouched.iter().all(|&v| v == -1.0));
+    expect(
+        unsafe { mdbc_solver_pressures_at(s, std::ptr::null(), 40, untouched.as_mut_ptr()) },
+        MdbcStatus::NullPointer,
+        "points_xy",
+    );
+    expect(
+        unsafe { mdbc_solver_pressures_at(s, points.as_ptr(), 40, std::ptr::null_mut()) },
+        MdbcStatus::NullPointer,
+        "pressures",
+    );
     let mut eta = 0.0;
     assert_eq!(
         unsafe { mdbc_solver_surface_elevation(s, 0.5, &mut eta) },
@@ -988,6 +1034,10 @@ fn every_solver_function_before_the_geometry_gives_no_geometry() {
                 ),
             ),
             ("pressure_at", mdbc_solver_pressure_at(s, 0.1, 0.1, &mut x)),
+            (
+                "pressures_at",
+                mdbc_solver_pressures_at(s, [0.1, 0.1].as_ptr(), 1, &mut x),
+            ),
             (
                 "surface_elevation",
                 mdbc_solver_surface_elevation(s, 0.1, &mut x),

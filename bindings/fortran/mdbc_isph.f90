@@ -165,6 +165,7 @@ module mdbc_isph
     procedure :: particle_counts => solver_particle_counts
     procedure :: get_fields => solver_get_fields
     procedure :: pressure_at => solver_pressure_at
+    procedure :: pressures_at => solver_pressures_at
     procedure :: surface_elevation => solver_surface_elevation
     procedure :: set_wall_velocity => solver_set_wall_velocity
     procedure :: wall_force => solver_wall_force
@@ -385,6 +386,15 @@ module mdbc_isph
       real(c_double), value, intent(in) :: x, y
       real(c_double), intent(out) :: pressure
     end function c_solver_pressure_at
+
+    integer(c_int32_t) function c_solver_pressures_at(solver, points_xy, n, pressures) &
+        bind(c, name="mdbc_solver_pressures_at")
+      import :: c_ptr, c_int32_t, c_size_t, c_double
+      type(c_ptr), value, intent(in) :: solver
+      real(c_double), intent(in) :: points_xy(*)
+      integer(c_size_t), value, intent(in) :: n
+      real(c_double), intent(inout) :: pressures(*)
+    end function c_solver_pressures_at
 
     integer(c_int32_t) function c_solver_surface_elevation(solver, x, elevation) &
         bind(c, name="mdbc_solver_surface_elevation")
@@ -884,6 +894,31 @@ contains
     character(len=:), allocatable, intent(out), optional :: errmsg
     call report(c_solver_pressure_at(self%ptr, x, y, pressure), 'pressure_at', stat, errmsg)
   end subroutine solver_pressure_at
+
+  !> Pressures in Pa at the points (x(k), y(k)), read through one cell grid of the particles (the
+  !> values of pressure_at, for many points at once; see mdbc_solver_pressures_at). A dry point
+  !> reads NaN. x, y and pressures must have the same size; otherwise MDBC_STATUS_INVALID_ARGUMENT
+  !> and pressures is left as it was.
+  subroutine solver_pressures_at(self, x, y, pressures, stat, errmsg)
+    class(mdbc_solver), intent(in) :: self
+    real(c_double), intent(in) :: x(:), y(:)
+    real(c_double), intent(inout) :: pressures(:)
+    integer, intent(out), optional :: stat
+    character(len=:), allocatable, intent(out), optional :: errmsg
+    real(c_double), allocatable :: xy(:, :)
+    if (size(y) /= size(x) .or. size(pressures) /= size(x)) then
+      call fail(MDBC_STATUS_INVALID_ARGUMENT, 'pressures_at: x, y and pressures differ in size', &
+        stat, errmsg)
+      return
+    end if
+    allocate (xy(2, max(size(x), 1)))
+    if (size(x) > 0) then
+      xy(1, 1:size(x)) = x
+      xy(2, 1:size(x)) = y
+    end if
+    call report(c_solver_pressures_at(self%ptr, xy, int(size(x), c_size_t), pressures), &
+      'pressures_at', stat, errmsg)
+  end subroutine solver_pressures_at
 
   !> Free-surface elevation at x in m (a wave gauge: the lowest water on the vertical through x
   !> plus its wetted length; see mdbc_solver_surface_elevation). A dry gauge gives

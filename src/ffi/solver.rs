@@ -576,6 +576,34 @@ pub unsafe extern "C" fn mdbc_solver_pressure_at(
     }))
 }
 
+/// Writes the pressures in Pa at `n` points (`points_xy`: `x0, y0, x1, y1, ...` in m, `2 n`
+/// doubles) to `pressures` (`n` doubles): the readings of `mdbc_solver_pressure_at`, bit for bit,
+/// found through one cell grid of the particles instead of a scan of every particle per point,
+/// the way to read many points of one state (the nodes of a coupled structure's surface, a
+/// sensor array). A dry point reads NaN and is not an error. A NULL pointer or a non-finite
+/// coordinate fails with nothing written.
+///
+/// # Safety
+/// `solver` must be NULL or a live handle; `points_xy` NULL or valid for reads of `2 n` doubles
+/// (NULL only when `n` is 0); `pressures` NULL or valid for writes of `n` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn mdbc_solver_pressures_at(
+    solver: *mut MdbcSolver,
+    points_xy: *const f64,
+    n: usize,
+    pressures: *mut f64,
+) -> MdbcStatus {
+    guard!(with_solver(solver, |h| {
+        let points = super::ptr::points(points_xy, n, "points_xy")?;
+        let out = slice_mut(pressures, n, "pressures")?;
+        let sampler = crate::probes::PointSampler::new(&h.solver);
+        for (o, x) in out.iter_mut().zip(&points) {
+            *o = sampler.pressure_at(*x).unwrap_or(f64::NAN);
+        }
+        Ok(())
+    }))
+}
+
 /// Writes the free-surface elevation in m at horizontal position `x` (a wave gauge: the lowest
 /// point of the vertical through `x` where the fluid's kernel sum reaches one half plus the
 /// length over which it is at least one half, the surface of water standing in one body; gaps
