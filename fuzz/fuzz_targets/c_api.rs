@@ -1034,6 +1034,37 @@ fn one_call(u: &mut Unstructured, st: &mut State) -> arbitrary::Result<()> {
             } else if s == MdbcStatus::InvalidArgument {
                 assert!(!(x.is_finite() && y.is_finite()));
             }
+            // mdbc_solver_pressures_at on fuzzed points: a success gives each point's single
+            // reading bit for bit (NaN where dry), a failure writes nothing.
+            let xy = points(u);
+            if let Some((pp, n)) = array_arg(u, &xy, 2) {
+                // With NULL points the count is not backed by data (and may be huge): the
+                // call must fail before it writes, or succeed for 0 points.
+                let mut many = vec![-7.0; if pp.is_null() { 1 } else { n.max(1) }];
+                let out: *mut f64 = if u.ratio(1, 16)? {
+                    null_mut()
+                } else {
+                    many.as_mut_ptr()
+                };
+                let s = on_solver(
+                    st,
+                    k,
+                    unsafe { mdbc_solver_pressures_at(sptr(st, k), pp, n, out) },
+                    true,
+                );
+                if s == MdbcStatus::Ok {
+                    for (j, &got) in many.iter().enumerate().take(n) {
+                        let mut one = 0.0;
+                        let s1 = unsafe {
+                            mdbc_solver_pressure_at(sptr(st, k), xy[2 * j], xy[2 * j + 1], &mut one)
+                        };
+                        assert!(s1 == MdbcStatus::Ok || s1 == MdbcStatus::Dry);
+                        assert_eq!(got.to_bits(), one.to_bits());
+                    }
+                } else {
+                    assert!(many.iter().all(|&m| m == -7.0));
+                }
+            }
         }
         // mdbc_solver_surface_elevation
         20 => {
