@@ -37,15 +37,17 @@ use crate::math::{perp, Real, Vector};
 use crate::neighbours::CellGrid;
 use crate::solver::Solver;
 
-/// Point readings of one state of a solver, for many points: [`Solver::pressure_at`] and
-/// [`Solver::velocity_at`] bit for bit (the same particles, summed in the same order), found
-/// through a cell grid of the particles built once instead of a scan of every particle per
-/// point. A wall-force probe reads a pressure every `dx / 2` along its wall (about 1,900 points
-/// on the breakwater cases' floor and wall at dx = 5 mm): with a scan of 52k particles per
-/// point, that was 42 % of a step.
+/// Point readings of one state of a solver: Shepard averages of the pressure (over the fluid
+/// and the active dummies) and of the fluid velocity within one kernel support. For many points
+/// ([`PointSampler::new`]) the particles are found through a cell grid built once, with the
+/// values of a scan of every particle per point ([`PointSampler::scanning`]) bit for bit (the
+/// same particles, summed in the same order). A wall-force probe reads a pressure every
+/// `dx / 2` along its wall (about 1,900 points on the breakwater cases' floor and wall at
+/// dx = 5 mm): with a scan of 52k particles per point, that was 42 % of a step.
 pub struct PointSampler<'a> {
     solver: &'a Solver,
-    grid: std::cell::OnceCell<CellGrid>,
+    /// The cell grid of the particles; `None` for a sampler that scans every particle.
+    grid: Option<std::cell::OnceCell<CellGrid>>,
 }
 
 impl<'a> PointSampler<'a> {
@@ -54,8 +56,14 @@ impl<'a> PointSampler<'a> {
     pub fn new(solver: &'a Solver) -> Self {
         Self {
             solver,
-            grid: std::cell::OnceCell::new(),
+            grid: Some(std::cell::OnceCell::new()),
         }
+    }
+
+    /// A sampler that reads each point by a scan of every particle, with no grid to build: the
+    /// cheaper way for one point ([`Solver::pressure_at`] and [`Solver::velocity_at`] are it).
+    pub fn scanning(solver: &'a Solver) -> Self {
+        Self { solver, grid: None }
     }
 
     /// The particles within one kernel support of `x` that `keep` accepts, with their kernel
@@ -64,17 +72,23 @@ impl<'a> PointSampler<'a> {
         let kernel = self.solver.kernel();
         let s = kernel.support();
         let position = &self.solver.particles().position;
-        let grid = self.grid.get_or_init(|| CellGrid::build(position, s));
         let mut near = Vec::new();
-        grid.for_each_candidate(&x, |i| {
+        let visit = |i: usize| {
             if keep(i) {
                 let d = (position[i] - x).norm();
                 if d < s {
                     near.push((i, kernel.w(d)));
                 }
             }
-        });
-        near.sort_unstable_by_key(|&(i, _)| i);
+        };
+        match &self.grid {
+            None => (0..position.len()).for_each(visit),
+            Some(grid) => {
+                let grid = grid.get_or_init(|| CellGrid::build(position, s));
+                grid.for_each_candidate(&x, visit);
+                near.sort_unstable_by_key(|&(i, _)| i);
+            }
+        }
         near
     }
 

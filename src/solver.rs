@@ -546,41 +546,16 @@ impl Solver {
     /// Pressure at a point in Pa, by a Shepard average over the fluid and active dummy particles
     /// within one kernel support (what a sensor of that size reads). `None` when no particle is
     /// that close (the point is dry). This scans every particle; for many points of one state,
-    /// [`crate::probes::PointSampler`] reads the same values, bit for bit, from a cell grid.
+    /// [`crate::probes::PointSampler::new`] reads the same values, bit for bit, from a cell grid.
     pub fn pressure_at(&self, x: Vector) -> Option<Real> {
-        let p = &self.particles;
-        let s = self.kernel.support();
-        let (mut num, mut den) = (0.0, 0.0);
-        for (i, r) in p.position.iter().enumerate() {
-            if i >= p.n_fluid && !self.boundary.active[i - p.n_fluid] {
-                continue;
-            }
-            let d = (r - x).norm();
-            if d < s {
-                let w = self.kernel.w(d);
-                num += w * p.pressure[i];
-                den += w;
-            }
-        }
-        (den > 0.0).then(|| num / den)
+        crate::probes::PointSampler::scanning(self).pressure_at(x)
     }
 
     /// Fluid velocity at a point in m/s, by a Shepard average over the fluid particles within one
     /// kernel support. `None` when no fluid particle is that close (the point is dry). As
-    /// [`Solver::pressure_at`], this scans every particle ([`crate::probes::PointSampler`]).
+    /// [`Solver::pressure_at`], this scans every particle.
     pub fn velocity_at(&self, x: Vector) -> Option<Vector> {
-        let p = &self.particles;
-        let s = self.kernel.support();
-        let (mut num, mut den) = (Vector::zeros(), 0.0);
-        for (r, v) in p.position[..p.n_fluid].iter().zip(&p.velocity) {
-            let d = (r - x).norm();
-            if d < s {
-                let w = self.kernel.w(d);
-                num += v * w;
-                den += w;
-            }
-        }
-        (den > 0.0).then(|| num / den)
+        crate::probes::PointSampler::scanning(self).velocity_at(x)
     }
 
     /// Free-surface elevation at horizontal position `x` (a wave gauge), in m along the up

@@ -1,10 +1,36 @@
 //! The probes' point readings through a cell grid ([`PointSampler`]) against the solver's scans
-//! of every particle ([`Solver::pressure_at`], [`Solver::velocity_at`]): the same values, bit
-//! for bit, on a moving state with dry points, points outside the tank and inactive dummies.
+//! of every particle ([`Solver::pressure_at`], [`Solver::velocity_at`]) and against Shepard
+//! sums written out here: the same values, bit for bit, on a moving state with dry points,
+//! points outside the tank and inactive dummies.
 
 use mdbc_isph::geometry::presets;
+use mdbc_isph::kernel::Kernel;
 use mdbc_isph::probes::{NamedProbe, PointSampler, Probe, ProbeSet};
 use mdbc_isph::{Parameters, Solver, Vector};
+
+/// The pressure and fluid velocity at `x` by a loop over every particle in index order: the
+/// Shepard averages the probes document (active dummies count for the pressure only).
+fn by_hand(s: &Solver, x: Vector) -> (Option<f64>, Option<Vector>) {
+    let p = s.particles();
+    let (k, support) = (s.kernel(), s.kernel().support());
+    let (mut pn, mut pd, mut vn, mut vd) = (0.0, 0.0, Vector::zeros(), 0.0);
+    for i in 0..p.len() {
+        let d = (p.position[i] - x).norm();
+        if d >= support {
+            continue;
+        }
+        let w = k.w(d);
+        if i < p.n_fluid || s.boundary().active[i - p.n_fluid] {
+            pn += w * p.pressure[i];
+            pd += w;
+        }
+        if i < p.n_fluid {
+            vn += p.velocity[i] * w;
+            vd += w;
+        }
+    }
+    ((pd > 0.0).then(|| pn / pd), (vd > 0.0).then(|| vn / vd))
+}
 
 /// The coarse dam break 0.45 s after release, just after the impact on the far wall: water
 /// running up the wall, dry and wet floor, dummies near the water active and the others not.
@@ -33,19 +59,13 @@ fn the_sampler_reads_what_the_scans_read() {
     for a in 0..=260 {
         for b in 0..=114 {
             let x = Vector::new(-0.1 + 0.007 * a as f64, -0.1 + 0.007 * b as f64);
+            let (p0, v0) = by_hand(&s, x);
+            let bits = |v: Option<Vector>| v.map(|v| (v.x.to_bits(), v.y.to_bits()));
             let p = sampler.pressure_at(x);
-            assert_eq!(
-                p.map(f64::to_bits),
-                s.pressure_at(x).map(f64::to_bits),
-                "p at {x:?}"
-            );
-            let v = sampler.velocity_at(x);
-            let v0 = s.velocity_at(x);
-            assert_eq!(
-                v.map(|v| (v.x.to_bits(), v.y.to_bits())),
-                v0.map(|v| (v.x.to_bits(), v.y.to_bits())),
-                "v at {x:?}"
-            );
+            assert_eq!(p.map(f64::to_bits), p0.map(f64::to_bits), "p at {x:?}");
+            assert_eq!(s.pressure_at(x).map(f64::to_bits), p0.map(f64::to_bits));
+            assert_eq!(bits(sampler.velocity_at(x)), bits(v0), "v at {x:?}");
+            assert_eq!(bits(s.velocity_at(x)), bits(v0), "v at {x:?}");
             if p.is_some() {
                 wet += 1;
             } else {
