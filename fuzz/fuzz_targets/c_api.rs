@@ -1038,9 +1038,11 @@ fn one_call(u: &mut Unstructured, st: &mut State) -> arbitrary::Result<()> {
             // reading bit for bit (NaN where dry), a failure writes nothing.
             let xy = points(u);
             if let Some((pp, n)) = array_arg(u, &xy, 2) {
-                // With NULL points the count is not backed by data (and may be huge): the
-                // call must fail before it writes, or succeed for 0 points.
-                let mut many = vec![-7.0; if pp.is_null() { 1 } else { n.max(1) }];
+                // With NULL points, or an absurd count beside real points, the count is not
+                // backed by data (and may be huge): the call must fail before it writes, or
+                // succeed for 0 points. The output buffer is then one value long.
+                let backed = !pp.is_null() && n.checked_mul(2).is_some_and(|l| l <= xy.len());
+                let mut many = vec![-7.0; if backed { n.max(1) } else { 1 }];
                 let out: *mut f64 = if u.ratio(1, 16)? {
                     null_mut()
                 } else {
