@@ -308,6 +308,8 @@ static MdbcSolver *test_constructor(const MdbcParams *good, MdbcGeometry *g) {
     BAD_PARAM(first_order_mirror, 3, MDBC_STATUS_INVALID_ARGUMENT);
     BAD_PARAM(wall_guard, 2, MDBC_STATUS_INVALID_ARGUMENT);
     BAD_PARAM(shift_velocity_correction, 2, MDBC_STATUS_INVALID_ARGUMENT);
+    BAD_PARAM(edge_velocity_fill, 1.5, MDBC_STATUS_INVALID_PARAMETER);
+    BAD_PARAM(edge_velocity_fill, NAN, MDBC_STATUS_INVALID_PARAMETER);
 #undef BAD_PARAM
 
     /* Fluid outside the walls: a geometry error. */

@@ -502,6 +502,11 @@ typedef struct MdbcParams {
    * `Parameters::shift_velocity_correction`). Default 1.
    */
   int32_t shift_velocity_correction;
+  /**
+   * Share of a full fluid side below which an edge point's velocity is scaled by its fill, in
+   * [0, 1] (see the Rust `Parameters::edge_velocity_fill`). Default 0: off.
+   */
+  double edge_velocity_fill;
 } MdbcParams;
 
 /**

@@ -96,6 +96,18 @@ pub struct Parameters {
     pub c_cut_beta: Real,
     /// Apply C_cut to the edge-point velocity (Eq. 14-15). Default true.
     pub c_cut: bool,
+    /// Share `s` of a full fluid side below which an edge point's velocity (Eq. 14) is scaled by
+    /// how much of that side is filled, in [0, 1]. The fill `f` of an edge point is the fluid's
+    /// kernel sum there over what a full fluid side gives (`1 / V` less the kernel sum of every
+    /// dummy there: half a support on a flat wall, a quarter in a tank's corner); with `f < s`
+    /// the velocity is multiplied by `f / s`. Eq. 14 is a Shepard average, so a single particle
+    /// within reach hands the wall's dummy rows its whole normal velocity, which they remove in
+    /// one step with pressures of `rho d_dm u / dt` (the one-step spikes where a surge's thin tip
+    /// meets a wall, docs/VALIDATION.md); with `s > 0` a wall brakes a partly filled side by its
+    /// fill. A full side in still water fills 0.987-0.998 at dx = 5 mm, so 0.9 leaves full
+    /// sides as they are. Default 0 (off: the paper's Eq. 14); the shipped dam break uses 0.9.
+    #[serde(default)]
+    pub edge_velocity_fill: Real,
     /// Apply C_van to dummies of non-horizontal walls (section 3.2). Default true.
     pub c_van: bool,
     /// First-order consistent (moving least squares) mirror-point pressure weights instead of the
@@ -312,6 +324,7 @@ impl Default for Parameters {
             shift_velocity_correction: true,
             c_cut_beta: 0.1,
             c_cut: true,
+            edge_velocity_fill: 0.0,
             c_van: true,
             first_order_mirror: true,
             mirror_includes_dummies: false,
@@ -439,6 +452,14 @@ impl Parameters {
         )?;
         nonneg("shift_max_fraction", self.shift_max_fraction)?;
         pos("c_cut_beta", self.c_cut_beta)?;
+        if !(self.edge_velocity_fill.is_finite() && (0.0..=1.0).contains(&self.edge_velocity_fill))
+        {
+            return Err(bad(
+                "edge_velocity_fill",
+                self.edge_velocity_fill,
+                "must lie in [0, 1]",
+            ));
+        }
         if !(self.free_surface_interior_eigenvalue.is_finite()
             && (0.0..1.0).contains(&self.free_surface_interior_eigenvalue))
         {

@@ -192,6 +192,10 @@ pub struct Solver {
     domain: (Vector, Vector),
     up: Vector,
     stage_times: StageTimes,
+    /// The dummies' kernel sum at each edge point (`Boundary::edge_dummy_sums`) at the dummies'
+    /// positions of construction: what `Parameters::edge_velocity_fill` reads while no wall
+    /// moves (the dummies of fixed walls never do); with a moving wall the step sums afresh.
+    edge_dummy_sum: Vec<Real>,
     /// Set by [`Solver::checkpoint_state`]: the next step first makes the linear solver forget
     /// what it keeps between solves (a kept AMG hierarchy), as a solver restored from that state
     /// has nothing kept, so that both continue with the very same solves.
@@ -330,6 +334,18 @@ impl Solver {
         };
         let dt_max_default = cfl * params.dx / (2.0 * g.max(1e-12) * height).sqrt();
         let linear = crate::linsolve::native_solver(&params);
+        let edge_dummy_sum = {
+            let grid = CellGrid::build(&particles.position, kernel.support());
+            let nf = particles.n_fluid;
+            let pairs = Pairs::build(
+                &boundary.edges,
+                &particles.position,
+                &grid,
+                &kernel,
+                |_, j| j >= nf,
+            );
+            boundary.edge_dummy_sums(&pairs)
+        };
         let mut solver = Solver {
             params,
             kernel,
@@ -346,6 +362,7 @@ impl Solver {
             domain: (lo - margin, hi + margin),
             up,
             stage_times: StageTimes::default(),
+            edge_dummy_sum,
             state_taken: false.into(),
         };
         let mut boundary = solver.boundary.clone();
@@ -982,7 +999,7 @@ impl Solver {
         times.predictor += lap.split();
 
         // 7. Edge-point velocities with C_cut (Eq. 14-15).
-        let v_edge = boundary.edge_velocities(
+        let mut v_edge = boundary.edge_velocities(
             &edge_pairs,
             &v_star,
             &snap.free_surface,
@@ -991,6 +1008,25 @@ impl Solver {
             prm.c_cut_beta,
             prm.c_cut,
         );
+        // 7b. With `edge_velocity_fill`, each edge velocity scaled by its side's fill.
+        if prm.edge_velocity_fill > 0.0 {
+            let moved;
+            let dummy_sum = if boundary.walls.iter().all(|w| w.motion == WallMotion::Fixed) {
+                &self.edge_dummy_sum
+            } else {
+                let edge_dummies = Pairs::build(
+                    &boundary.edges,
+                    &particles.position,
+                    &snap.grid,
+                    &self.kernel,
+                    |_, j| j >= nf,
+                );
+                moved = boundary.edge_dummy_sums(&edge_dummies);
+                &moved
+            };
+            let fill = boundary.edge_fill(&edge_pairs, dummy_sum, volume);
+            boundary.scale_edge_velocities_by_fill(&mut v_edge, &fill, prm.edge_velocity_fill);
+        }
         times.walls += lap.split();
         // 8. Volume error: kernel sum against its reference, the reference rescaled by how much
         // of the kernel the free surface cuts off now compared with when it was taken.

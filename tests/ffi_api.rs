@@ -318,6 +318,16 @@ fn params_defaults_and_validation() {
             "shift_velocity_correction",
         ),
         (
+            Box::new(|p| p.edge_velocity_fill = -0.1),
+            MdbcStatus::InvalidParameter,
+            "edge_velocity_fill",
+        ),
+        (
+            Box::new(|p| p.edge_velocity_fill = f64::NAN),
+            MdbcStatus::InvalidParameter,
+            "edge_velocity_fill",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

@@ -652,3 +652,82 @@ fn the_taylor_step_switch_acts_only_through_the_shift() {
     let old: Parameters = serde_json::from_value(json).unwrap();
     assert!(old.shift_velocity_correction);
 }
+
+/// The fill of an edge point's fluid side (`Boundary::edge_fill`, used by
+/// `Parameters::edge_velocity_fill`): a full lattice of fluid fills a flat wall's side, a lone
+/// particle fills it by its own kernel weight over what the dummies leave, and only edge points
+/// filled to less than the share have their velocity scaled, by fill over share.
+#[test]
+fn edge_fill_is_the_filled_share_of_the_fluid_side() {
+    use mdbc_isph::mdbc::Boundary;
+    let geometry = presets::still_tank(0.3, 0.2, 0.3);
+    let generated = generate(&geometry, DX, &GeometryOptions::default()).expect("valid");
+    let b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+    let (pos, nf, k) = tank();
+    let volume = DX * DX;
+    let fill_of = |pos: &[Vector], nf: usize| {
+        let grid = CellGrid::build(pos, k.support());
+        let fluid = Pairs::build(&b.edges, pos, &grid, &k, |_, j| j < nf);
+        let dummies = Pairs::build(&b.edges, pos, &grid, &k, |_, j| j >= nf);
+        b.edge_fill(&fluid, &b.edge_dummy_sums(&dummies), volume)
+    };
+
+    // Still water on the lattice: every edge point of the floor away from the corners, and of
+    // the side walls from 3 cm up to 3 cm under the surface (0.2 m), is filled. A lattice's
+    // kernel sum differs from 1 / V by under 1.3 % at h = 1.3 dx (0.987-0.998 measured at
+    // dx = 5 mm), hence the band [0.98, 1.01]; the share 0.9 of the shipped dam break lies
+    // below it, so a full side is never scaled.
+    let full = fill_of(&pos, nf);
+    let mut checked = 0;
+    for (e, x) in b.edges.iter().enumerate() {
+        let floor = x.y.abs() < 1e-9 && x.x > 0.03 && x.x < 0.27;
+        let side = (x.x.abs() < 1e-9 || (x.x - 0.3).abs() < 1e-9) && x.y > 0.03 && x.y < 0.17;
+        if floor || side {
+            assert!(
+                (0.98..=1.01).contains(&full[e]),
+                "edge {e} at {x:?}: fill {}",
+                full[e]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 24 + 2 * 14, "{checked} edge points checked");
+
+    // One fluid particle half a spacing above the middle of the floor: the edge point under
+    // it is filled by the particle's kernel value over 1 / V less the dummies' kernel sum,
+    // written out here over every dummy.
+    let lone = Vector::new(0.15, 0.5 * DX);
+    let mut one = vec![lone];
+    one.extend_from_slice(&pos[nf..]);
+    let fill = fill_of(&one, 1);
+    let (e, x) = b
+        .edges
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| x.y.abs() < 1e-9)
+        .min_by(|a, b| (a.1 - lone).norm().total_cmp(&(b.1 - lone).norm()))
+        .expect("floor edge points");
+    let dummies: f64 = pos[nf..].iter().map(|d| k.w((d - x).norm())).sum();
+    let expected = k.w((lone - x).norm()) / (1.0 / volume - dummies);
+    assert!(
+        (fill[e] - expected).abs() <= 1e-12 * expected,
+        "fill {} against {expected}",
+        fill[e]
+    );
+    // A flat wall's dummies leave about half a support to the fluid side, and one particle
+    // fills much less than the share.
+    assert!((volume * (1.0 / volume - dummies) - 0.5).abs() < 0.02);
+    assert!(expected < 0.9 && expected > 0.0);
+
+    // Scaling: the partly filled edge point's velocity by fill / share, a full one's not at all.
+    let share = 0.9;
+    let v0 = Vector::new(1.0, -2.0);
+    let mut v = vec![v0; b.edges.len()];
+    b.scale_edge_velocities_by_fill(&mut v, &fill, share);
+    assert_eq!(v[e], v0 * (fill[e] / share));
+    let mut v = vec![v0; b.edges.len()];
+    b.scale_edge_velocities_by_fill(&mut v, &full, share);
+    for (i, vi) in v.iter().enumerate() {
+        assert_eq!(*vi == v0, full[i] >= share, "edge {i}: fill {}", full[i]);
+    }
+}

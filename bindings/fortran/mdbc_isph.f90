@@ -106,6 +106,7 @@ module mdbc_isph
     real(c_double) :: free_surface_interior_eigenvalue
     integer(c_int32_t) :: ppe_ilu_blocks
     integer(c_int32_t) :: shift_velocity_correction
+    real(c_double) :: edge_velocity_fill
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

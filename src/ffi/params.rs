@@ -157,6 +157,9 @@ pub struct MdbcParams {
     /// Carry the velocity along with the shift by a first-order Taylor step (0/1; see the Rust
     /// `Parameters::shift_velocity_correction`). Default 1.
     pub shift_velocity_correction: i32,
+    /// Share of a full fluid side below which an edge point's velocity is scaled by its fill, in
+    /// [0, 1] (see the Rust `Parameters::edge_velocity_fill`). Default 0: off.
+    pub edge_velocity_fill: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -235,6 +238,7 @@ impl From<&Parameters> for MdbcParams {
             free_surface_interior_eigenvalue: p.free_surface_interior_eigenvalue,
             ppe_ilu_blocks: c_count(p.ppe_ilu_blocks),
             shift_velocity_correction: p.shift_velocity_correction.into(),
+            edge_velocity_fill: p.edge_velocity_fill,
         }
     }
 }
@@ -334,6 +338,7 @@ impl MdbcParams {
                 self.shift_velocity_correction,
                 "params.shift_velocity_correction",
             )?,
+            edge_velocity_fill: self.edge_velocity_fill,
             ..Parameters::default()
         };
         p.validate()

@@ -282,6 +282,48 @@ impl Boundary {
             .collect()
     }
 
+    /// The kernel sum of the dummies at each edge point, over `dummies` (the edge points'
+    /// dummy neighbours, every dummy counted whether active or not: the solid is there either
+    /// way), for [`Boundary::edge_fill`].
+    pub fn edge_dummy_sums(&self, dummies: &Pairs) -> Vec<Real> {
+        (0..self.edges.len())
+            .into_par_iter()
+            .map(|e| dummies.range(e).map(|p| dummies.w[p]).sum())
+            .collect()
+    }
+
+    /// The fill of each edge point's fluid side: the fluid's kernel sum there over what a full
+    /// fluid side gives, `1 / volume` less the dummies' kernel sum `dummy_sum` there (half a
+    /// support on a flat wall, a quarter in a tank's corner, more outside a convex corner).
+    /// `fluid` holds the edge points' fluid neighbours. An edge point without fluid has fill 0;
+    /// one where the dummies leave no fluid side has fill 1.
+    pub fn edge_fill(&self, fluid: &Pairs, dummy_sum: &[Real], volume: Real) -> Vec<Real> {
+        (0..self.edges.len())
+            .into_par_iter()
+            .map(|e| {
+                let f: Real = fluid.range(e).map(|p| fluid.w[p]).sum();
+                let full = 1.0 / volume - dummy_sum[e];
+                if full > 0.0 {
+                    f / full
+                } else {
+                    1.0
+                }
+            })
+            .collect()
+    }
+
+    /// Scales the edge-point velocities `v_edge` (Eq. 14) of edge points filled to less than
+    /// `share` (`Parameters::edge_velocity_fill`) by `fill / share`, `fill` as
+    /// [`Boundary::edge_fill`] gives it: the wall's dummy rows then remove a partly filled
+    /// side's normal velocity by its fill instead of as if the side were full.
+    pub fn scale_edge_velocities_by_fill(&self, v_edge: &mut [Vector], fill: &[Real], share: Real) {
+        v_edge.par_iter_mut().zip(fill).for_each(|(v, &f)| {
+            if f < share {
+                *v *= f / share;
+            }
+        });
+    }
+
     /// Extrapolation weights of each mirror point for the dummy rows (Eq. 19-20), one per pair
     /// of `pairs` (fluid and active dummy neighbours of the mirror point).
     ///
