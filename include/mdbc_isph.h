@@ -961,7 +961,9 @@ MdbcStatus mdbc_solver_get_fields(struct MdbcSolver *solver,
 
 /**
  * Writes the pressure at `(x, y)` in Pa: a Shepard average over the fluid and active dummy
- * particles within one kernel support. `DRY` (and NaN written) when no particle is that close.
+ * particles within one kernel support, times the support's wet share (one where the water
+ * fills at least half of what the walls leave of it, less below; `mdbc_isph::Solver::pressure_at`).
+ * `DRY` (and NaN written) when no fluid particle is that close.
  *
  * # Safety
  * `solver` must be NULL or a live handle; `pressure_out` NULL or valid for one write.

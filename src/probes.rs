@@ -97,12 +97,25 @@ impl<'a> PointSampler<'a> {
         let p = self.solver.particles();
         let active = &self.solver.boundary().active;
         let nf = p.n_fluid;
+        let volume = self.solver.parameters().dx.powi(2);
         let (mut num, mut den) = (0.0, 0.0);
-        for (i, w) in self.near(x, |i| i < nf || active[i - nf]) {
+        let (mut fluid, mut dummies) = (0.0, 0.0);
+        for (i, w) in self.near(x, |_| true) {
+            if i < nf {
+                fluid += w;
+            } else {
+                dummies += w;
+                if !active[i - nf] {
+                    continue;
+                }
+            }
             num += w * p.pressure[i];
             den += w;
         }
-        (den > 0.0).then(|| num / den)
+        if fluid == 0.0 {
+            return None;
+        }
+        Some(num / den * wet_share(fluid, dummies, volume))
     }
 
     /// [`Solver::velocity_at`] at `x`.
@@ -114,6 +127,23 @@ impl<'a> PointSampler<'a> {
             den += w;
         }
         (den > 0.0).then(|| num / den)
+    }
+}
+
+/// The share of a point reading's support that counts as wet: the fluid's kernel sum `fluid`
+/// there over what a full fluid side gives (`1 / volume` less the dummies' kernel sum
+/// `dummies`, every dummy counted: half a support on a flat wall, a quarter in a tank's
+/// corner), doubled and capped at one. A point is wholly wet once the water fills half of its
+/// support, where the gauges put the free surface; below that the reading falls with the fill,
+/// to zero where only a few particles at the support's rim reach it. Without it a Shepard
+/// average there reads those particles' pressure at full weight: a wall sensor 15 mm above the
+/// floor, reached only by one dummy 7.5 mm lower, read that dummy's 18.8 kPa.
+fn wet_share(fluid: Real, dummies: Real, volume: Real) -> Real {
+    let full = 1.0 / volume - dummies;
+    if full > 0.0 {
+        (2.0 * fluid / full).min(1.0)
+    } else {
+        1.0
     }
 }
 

@@ -561,8 +561,12 @@ impl Solver {
     }
 
     /// Pressure at a point in Pa, by a Shepard average over the fluid and active dummy particles
-    /// within one kernel support (what a sensor of that size reads). `None` when no particle is
-    /// that close (the point is dry). This scans every particle; for many points of one state,
+    /// within one kernel support (what a sensor of that size reads), times the share of the
+    /// support that is wet: one where the water fills at least half of what the walls leave of
+    /// the support, falling with the fill below that (a sensor the surface has not covered
+    /// reads the little water that reaches its rim at that water's weight, not at full weight).
+    /// `None` when no fluid particle is that close (the point is dry). This scans every
+    /// particle; for many points of one state,
     /// [`crate::probes::PointSampler::new`] reads the same values, bit for bit, from a cell grid.
     pub fn pressure_at(&self, x: Vector) -> Option<Real> {
         crate::probes::PointSampler::scanning(self).pressure_at(x)

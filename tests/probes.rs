@@ -1,7 +1,8 @@
 //! The probes' point readings through a cell grid ([`PointSampler`]) against the solver's scans
 //! of every particle ([`Solver::pressure_at`], [`Solver::velocity_at`]) and against Shepard
 //! sums written out here: the same values, bit for bit, on a moving state with dry points,
-//! points outside the tank and inactive dummies.
+//! points outside the tank and inactive dummies; and the wall pressure at and above a still
+//! surface.
 
 use mdbc_isph::geometry::presets;
 use mdbc_isph::kernel::Kernel;
@@ -9,11 +10,14 @@ use mdbc_isph::probes::{NamedProbe, PointSampler, Probe, ProbeSet};
 use mdbc_isph::{Parameters, Solver, Vector};
 
 /// The pressure and fluid velocity at `x` by a loop over every particle in index order: the
-/// Shepard averages the probes document (active dummies count for the pressure only).
+/// Shepard averages the probes document (active dummies count for the pressure only), the
+/// pressure times the support's wet share `min(1, 2 F / (1 / V - D))`, `F` the fluid's and `D`
+/// every dummy's kernel sum, `V = dx^2`.
 fn by_hand(s: &Solver, x: Vector) -> (Option<f64>, Option<Vector>) {
     let p = s.particles();
     let (k, support) = (s.kernel(), s.kernel().support());
     let (mut pn, mut pd, mut vn, mut vd) = (0.0, 0.0, Vector::zeros(), 0.0);
+    let mut dummies = 0.0;
     for i in 0..p.len() {
         let d = (p.position[i] - x).norm();
         if d >= support {
@@ -27,9 +31,18 @@ fn by_hand(s: &Solver, x: Vector) -> (Option<f64>, Option<Vector>) {
         if i < p.n_fluid {
             vn += p.velocity[i] * w;
             vd += w;
+        } else {
+            dummies += w;
         }
     }
-    ((pd > 0.0).then(|| pn / pd), (vd > 0.0).then(|| vn / vd))
+    let full = 1.0 / (s.parameters().dx * s.parameters().dx) - dummies;
+    let share = if full > 0.0 {
+        (2.0 * vd / full).min(1.0)
+    } else {
+        1.0
+    };
+    let pressure = (vd > 0.0).then(|| pn / pd * share);
+    (pressure, (vd > 0.0).then(|| vn / vd))
 }
 
 /// The coarse dam break 0.45 s after release, just after the impact on the far wall: water
@@ -103,7 +116,7 @@ fn a_probe_set_reads_the_scans_values() {
         s.pressure_at(Vector::new(1.61, 0.015)).unwrap().to_bits()
     );
     let wall = &geometry.walls[0];
-    let mut fx = 0.0;
+    let (mut fx, mut wet) = (0.0, 0);
     let n = wall.points.len();
     let segments = if wall.closed { n } else { n - 1 };
     for k in 0..segments {
@@ -121,14 +134,54 @@ fn a_probe_set_reads_the_scans_values() {
             let x = a + t * ((j as f64 + 0.5) / m as f64);
             if let Some(p) = s.pressure_at(x) {
                 fx -= normal_x * (p * ds);
+                wet += 1;
             }
         }
     }
-    assert!(fx.abs() > 100.0, "the wall carries a load: {fx} N/m");
+    // The water covers the floor from wall to wall (161 samples) and runs up the far wall.
+    assert!(wet > 161, "{wet} wet samples");
+    assert!(fx != 0.0, "the walls carry a horizontal load");
     assert_eq!(
         values[1].to_bits(),
         fx.to_bits(),
         "{} against {fx}",
         values[1]
     );
+}
+
+#[test]
+fn a_wall_point_above_still_water_reads_what_covers_it() {
+    // Still water 0.3 m deep at dx = 20 mm after it has settled: a point on the side wall reads
+    // the hydrostatic pressure below the surface and falls to nothing above it, where only the
+    // rim of its support reaches the top layers. The bare Shepard average there would read
+    // those layers' pressure at full weight; the wet share takes it down with the fill.
+    let (dx, depth) = (0.02, 0.3);
+    let params = Parameters {
+        dx,
+        ..Parameters::default()
+    };
+    let mut s = Solver::new(params, &presets::still_tank(0.6, depth, 0.6)).expect("valid case");
+    s.advance_to(0.2).expect("steps");
+    let (rho, g) = (1000.0, 9.81);
+    let h = s.kernel().h();
+    let read = |y: f64| s.pressure_at(Vector::new(0.0, y));
+    // Two smoothing lengths under the surface the support is full: hydrostatic within 1 % of
+    // rho g (depth - dx / 2 - y), the zero of the scheme's pressure lying at the centres of the
+    // top layer, where the free surface's Dirichlet condition holds (0.1-0.6 % off at this
+    // depth and spacing; the still-water test holds the floor within 2 %).
+    let y = depth - 2.0 * h;
+    let p = read(y).expect("wet");
+    let hydro = rho * g * (depth - 0.5 * dx - y);
+    assert!((p - hydro).abs() < 0.01 * hydro, "{p} Pa at y = {y} against {hydro}");
+    // From there up the readings fall (allowing 1 % of rho g dx between neighbouring points
+    // for the particles' roughness) and vanish within one support above the surface.
+    let mut last = f64::INFINITY;
+    let mut y = depth - 2.0 * h;
+    while y < depth + 2.0 * h {
+        let p = read(y).unwrap_or(0.0);
+        assert!(p <= last + 0.01 * rho * g * dx, "{p} Pa at y = {y} after {last}");
+        last = p;
+        y += 0.25 * dx;
+    }
+    assert!(last < 0.01 * rho * g * dx, "{last} Pa one support above the surface");
 }

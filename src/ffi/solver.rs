@@ -551,7 +551,9 @@ pub unsafe extern "C" fn mdbc_solver_get_fields(
 }
 
 /// Writes the pressure at `(x, y)` in Pa: a Shepard average over the fluid and active dummy
-/// particles within one kernel support. `DRY` (and NaN written) when no particle is that close.
+/// particles within one kernel support, times the support's wet share (one where the water
+/// fills at least half of what the walls leave of it, less below; `mdbc_isph::Solver::pressure_at`).
+/// `DRY` (and NaN written) when no fluid particle is that close.
 ///
 /// # Safety
 /// `solver` must be NULL or a live handle; `pressure_out` NULL or valid for one write.
@@ -569,7 +571,7 @@ pub unsafe extern "C" fn mdbc_solver_pressure_at(
         *p = h.solver.pressure_at(point).ok_or_else(|| {
             Failure::new(
                 MdbcStatus::Dry,
-                format!("no particle near ({x}, {y}): the probe is dry"),
+                format!("no fluid particle near ({x}, {y}): the probe is dry"),
             )
         })?;
         Ok(())
