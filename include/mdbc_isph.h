@@ -507,6 +507,11 @@ typedef struct MdbcParams {
    * [0, 1] (see the Rust `Parameters::edge_velocity_fill`). Default 0: off.
    */
   double edge_velocity_fill;
+  /**
+   * The log law's wall shear stress on the first layer of fluid at no-slip walls (0/1; see
+   * the Rust `Parameters::log_law_wall_shear`). Default 0: the laminar viscous stress alone.
+   */
+  int32_t log_law_wall_shear;
 } MdbcParams;
 
 /**

@@ -108,6 +108,18 @@ pub struct Parameters {
     /// sides as they are. Default 0 (off: the paper's Eq. 14); the shipped dam break uses 0.9.
     #[serde(default)]
     pub edge_velocity_fill: Real,
+    /// The log law's wall shear stress on the first layer of fluid at no-slip walls: a fluid
+    /// particle less than `dx` from a no-slip wall loses each step the tangential momentum
+    /// `rho u_tau^2 dt` of the slab `dx` thick it stands for, `u_tau` the smooth-wall log law's
+    /// friction velocity of its speed along the wall at its distance (the viscous sublayer's
+    /// below `y+` = 11; `predictor::apply_log_law_wall_shear`). Without it (the paper's scheme)
+    /// the wall's only tangential stress is the laminar viscous one of the no-slip dummies,
+    /// `rho nu |u_t| / y`: 1.4 Pa on water at 3.4 m/s 2.5 mm from a wall, where the log law puts
+    /// 28 Pa. The no-slip dummies' viscous stress acts as well (a twentieth of the log law's
+    /// there, more with a k-epsilon eddy viscosity). Default false; the shipped dam break sets
+    /// it (docs/VALIDATION.md, "Walls with the log law's friction").
+    #[serde(default)]
+    pub log_law_wall_shear: bool,
     /// Apply C_van to dummies of non-horizontal walls (section 3.2). Default true.
     pub c_van: bool,
     /// First-order consistent (moving least squares) mirror-point pressure weights instead of the
@@ -325,6 +337,7 @@ impl Default for Parameters {
             c_cut_beta: 0.1,
             c_cut: true,
             edge_velocity_fill: 0.0,
+            log_law_wall_shear: false,
             c_van: true,
             first_order_mirror: true,
             mirror_includes_dummies: false,

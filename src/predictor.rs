@@ -1,9 +1,13 @@
 //! Predictor (Eq. 5): `v* = v^n + dt [ div(nu_E grad v) + g ]`, viscous term by the Morris
-//! Laplacian (Eq. 4) with the dummies' wall-condition velocities.
+//! Laplacian (Eq. 4) with the dummies' wall-condition velocities; optionally the log law's wall
+//! shear stress on the first layer at no-slip walls ([`apply_log_law_wall_shear`]).
 
+use crate::geometry::WallCondition;
 use crate::math::{Real, Vector};
+use crate::mdbc::Boundary;
 use crate::neighbours::Pairs;
 use crate::operators::laplacian_vector;
+use crate::turbulence::friction_velocity;
 use rayon::prelude::*;
 
 /// Eddy viscosity of each fluid particle in m^2/s: laminar flow has none. A host's own model
@@ -80,4 +84,59 @@ pub fn predict_variable(
             v[i] + (s * (2.0 * volume) + gravity) * dt
         })
         .collect()
+}
+
+/// The log-law wall shear stress on the first layer of fluid at no-slip walls
+/// ([`Parameters::log_law_wall_shear`](crate::Parameters::log_law_wall_shear)), applied to the
+/// predicted velocities `v_star` (fluid only).
+///
+/// A fluid particle whose nearest dummy neighbour (by normal distance `y` to that dummy's
+/// wall) lies on a no-slip wall less than `dx` away stands for a slab of fluid `dx` thick on
+/// that wall. The wall takes from it, over the step, the tangential momentum of the shear
+/// stress `rho u_tau^2`, `u_tau` the friction velocity of its tangential velocity relative to
+/// the wall, `|u_t|`, at `max(y, dx / 4)` ([`crate::turbulence::friction_velocity`]): its
+/// predicted velocity loses `min(u_tau^2 dt / dx, |u_t|)` along `u_t`, so the stress slows the
+/// slab and never turns it back. `v_n` holds the velocities at the start of the step, fluid
+/// first (the stress is that of the step's known flow); `positions` and the pairs are the
+/// step's. Free-slip walls have no shear stress and leave their first layer alone.
+#[allow(clippy::too_many_arguments)]
+pub fn apply_log_law_wall_shear(
+    pairs: &Pairs,
+    positions: &[Vector],
+    v_n: &[Vector],
+    boundary: &Boundary,
+    nu: Real,
+    dx: Real,
+    dt: Real,
+    v_star: &mut [Vector],
+) {
+    let nf = v_star.len();
+    v_star.par_iter_mut().enumerate().for_each(|(i, vs)| {
+        let mut nearest: Option<(Real, usize)> = None;
+        for k in pairs.range(i) {
+            let j = pairs.j[k] as usize;
+            if j < nf {
+                continue;
+            }
+            let d = j - nf;
+            let y = (positions[i] - boundary.edges[boundary.edge_of[d]]).dot(&boundary.normal[d]);
+            if nearest.map_or(true, |(s, _)| y < s) {
+                nearest = Some((y, d));
+            }
+        }
+        let Some((y, d)) = nearest else { return };
+        if y >= dx || boundary.walls[boundary.wall_of[d]].condition != WallCondition::NoSlip {
+            return;
+        }
+        let n = boundary.normal[d];
+        let rel = v_n[i] - boundary.wall_velocity(d);
+        let ut = rel - n * rel.dot(&n);
+        let u = ut.norm();
+        if !(u > 0.0) {
+            return;
+        }
+        let tau = friction_velocity(u, y.max(0.25 * dx), nu);
+        let dv = (tau * tau * dt / dx).min(u);
+        *vs -= ut * (dv / u);
+    });
 }

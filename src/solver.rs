@@ -958,6 +958,20 @@ impl Solver {
                 dt,
             ),
         };
+        // 5b. The log law's wall shear stress on the first layer at no-slip walls.
+        let mut v_star_fluid = v_star_fluid;
+        if prm.log_law_wall_shear {
+            predictor::apply_log_law_wall_shear(
+                pairs,
+                &particles.position,
+                &v_n,
+                boundary,
+                prm.nu,
+                prm.dx,
+                dt,
+                &mut v_star_fluid,
+            );
+        }
         // 6. Divergence of v*: the dummies carry the fluid's predicted velocity extended from
         // their mirror points, so the source sees the predicted field itself; the wall condition
         // on the normal velocity enters through the dummy rows (Eq. 19).

@@ -99,6 +99,12 @@ pub const SIGMA_K: Real = 1.0;
 pub const SIGMA_EPS: Real = 1.3;
 /// Von Karman constant of the log law at the wall.
 pub const KAPPA: Real = 0.41;
+/// Constant `E` of the smooth-wall log law `u / u_tau = ln(E y+) / kappa` (`B = ln(E) / kappa =
+/// 5.57`; Launder & Spalding 1974).
+pub const LOG_LAW_E: Real = 9.793;
+/// `y+` where the viscous sublayer `u+ = y+` gives way to the log law (their crossing for
+/// `kappa` = 0.41 and `E` = 9.793).
+pub const SUBLAYER_Y_PLUS: Real = 11.06;
 /// Smallest `k` in m^2/s^2: keeps `eps / k` finite (the update never makes `k` non-positive).
 pub const K_FLOOR: Real = 1e-14;
 /// Smallest `eps` in m^2/s^3: keeps `k^2 / eps` finite.
@@ -298,6 +304,27 @@ pub fn advance(inp: &Inputs, k: &[Real], eps: &[Real]) -> Update {
         .collect();
     let (k, eps) = out.into_iter().unzip();
     Update { nu_t, k, eps }
+}
+
+/// Friction velocity `u_tau` (m/s) of a flow that moves at `u` (m/s, >= 0) parallel to a smooth
+/// wall at distance `y` (m, > 0), kinematic viscosity `nu`: the log law
+/// `u = u_tau / kappa ln(E y u_tau / nu)` where the flow's Reynolds number `u y / nu` exceeds
+/// the sublayer's `y+^2` at [`SUBLAYER_Y_PLUS`] (122.3), the viscous sublayer `u_tau^2 = nu u / y`
+/// below it. The wall shear stress is `rho u_tau^2`.
+pub fn friction_velocity(u: Real, y: Real, nu: Real) -> Real {
+    if !(u > 0.0) {
+        return 0.0;
+    }
+    if u * y / nu <= SUBLAYER_Y_PLUS * SUBLAYER_Y_PLUS {
+        return (nu * u / y).sqrt();
+    }
+    // Fixed point: the map's slope at the root is 1 / ln(E y+), under 0.22 in the log layer,
+    // so 40 iterations from the sublayer's value (which lies below the root) leave round-off.
+    let mut tau = (nu * u / y).sqrt();
+    for _ in 0..40 {
+        tau = KAPPA * u / (LOG_LAW_E * y * tau / nu).ln();
+    }
+    tau
 }
 
 #[cfg(test)]

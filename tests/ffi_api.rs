@@ -328,6 +328,11 @@ fn params_defaults_and_validation() {
             "edge_velocity_fill",
         ),
         (
+            Box::new(|p| p.log_law_wall_shear = 2),
+            MdbcStatus::InvalidArgument,
+            "log_law_wall_shear",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

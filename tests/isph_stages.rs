@@ -731,3 +731,95 @@ fn edge_fill_is_the_filled_share_of_the_fluid_side() {
         assert_eq!(*vi == v0, full[i] >= share, "edge {i}: fill {}", full[i]);
     }
 }
+
+#[test]
+fn the_friction_velocity_solves_the_log_law() {
+    use mdbc_isph::turbulence::{friction_velocity, KAPPA, LOG_LAW_E};
+    let nu = 1e-6;
+    // The log layer: the root of u = u_tau / kappa ln(E y u_tau / nu), by bisection here.
+    for (u, y) in [(3.4, 0.0025), (0.5, 0.005), (0.05, 0.02)] {
+        let law = |t: f64| t / KAPPA * (LOG_LAW_E * y * t / nu).ln() - u;
+        let (mut lo, mut hi) = (1e-6, 1.0);
+        for _ in 0..200 {
+            let m = 0.5 * (lo + hi);
+            if law(m) < 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        let t = friction_velocity(u, y, nu);
+        assert!(
+            (t - lo).abs() <= 1e-12 * lo,
+            "u {u}, y {y}: {t} against {lo}"
+        );
+        assert!(t * y / nu > 11.06, "in the log layer");
+    }
+    // Water at 3.4 m/s 2.5 mm from a wall: u_tau = 0.16756 m/s, a stress of 28.08 Pa
+    // (the root computed once by hand, to five figures).
+    assert!((friction_velocity(3.4, 0.0025, nu) - 0.16756).abs() < 5e-6);
+    // The viscous sublayer (u y / nu = 5): u_tau^2 = nu u / y.
+    let t = friction_velocity(1e-3, 0.005, nu);
+    assert!((t * t - nu * 1e-3 / 0.005).abs() < 1e-18);
+    assert_eq!(friction_velocity(0.0, 0.005, nu), 0.0);
+}
+
+#[test]
+fn log_law_wall_shear_slows_the_first_layer_at_no_slip_walls() {
+    use mdbc_isph::geometry::{WallCondition, WallMotion};
+    use mdbc_isph::mdbc::Boundary;
+    use mdbc_isph::predictor::apply_log_law_wall_shear;
+    use mdbc_isph::turbulence::friction_velocity;
+    let mut geometry = presets::still_tank(0.3, 0.2, 0.3);
+    let generated = generate(&geometry, DX, &GeometryOptions::default()).expect("valid");
+    let (pos, nf, k) = tank();
+    let pairs = tank_pairs(&pos, nf, &k);
+    let (nu, dt, u) = (1e-6, 1e-3, 2.0);
+    let flow = Vector::new(u, 0.0);
+    let mut v_n = vec![flow; nf];
+    v_n.extend(std::iter::repeat(Vector::zeros()).take(pos.len() - nf));
+    let run = |b: &Boundary, dt: f64| {
+        let mut v = vec![flow; nf];
+        apply_log_law_wall_shear(&pairs, &pos, &v_n, b, nu, DX, dt, &mut v);
+        v
+    };
+
+    // Fixed no-slip walls: the floor's first layer (half a spacing up) loses u_tau^2 dt / dx
+    // of its speed along the floor, u_tau of 2 m/s at 5 mm; the layers from one spacing up and
+    // the side walls' first layers, which the flow meets head on (no tangential velocity), keep
+    // theirs.
+    let b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+    let v = run(&b, dt);
+    let tau = friction_velocity(u, 0.5 * DX, nu);
+    let slowed = Vector::new(u - tau * tau * dt / DX, 0.0);
+    let (mut first, mut kept) = (0, 0);
+    for i in 0..nf {
+        let x = pos[i];
+        let near_side = x.x < DX || x.x > 0.3 - DX;
+        if x.y < DX && !near_side {
+            assert!((v[i] - slowed).norm() < 1e-12, "{i} at {x:?}: {:?}", v[i]);
+            first += 1;
+        } else if x.y > DX {
+            assert_eq!(v[i], flow, "{i} at {x:?}");
+            kept += 1;
+        }
+    }
+    assert!(first >= 26 && kept > 400, "{first} slowed, {kept} kept");
+    // The stress stops the slab at most: a step long enough to take more leaves it at rest
+    // along the wall, not moving back.
+    let v = run(&b, 1e3);
+    let i = (0..nf)
+        .find(|&i| pos[i].y < DX && (pos[i].x - 0.15).abs() < DX)
+        .unwrap();
+    assert!(v[i].norm() < 1e-12, "{:?}", v[i]);
+
+    // A free-slip wall has no shear stress; a wall moving with the flow none either.
+    geometry.walls[0].condition = WallCondition::FreeSlip;
+    let b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+    assert!(run(&b, dt).iter().all(|&vi| vi == flow));
+    geometry.walls[0].condition = WallCondition::NoSlip;
+    geometry.walls[0].motion = WallMotion::Prescribed;
+    let mut b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+    b.walls[0].velocity = flow;
+    assert!(run(&b, dt).iter().all(|&vi| vi == flow));
+}

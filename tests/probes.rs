@@ -172,16 +172,25 @@ fn a_wall_point_above_still_water_reads_what_covers_it() {
     let y = depth - 2.0 * h;
     let p = read(y).expect("wet");
     let hydro = rho * g * (depth - 0.5 * dx - y);
-    assert!((p - hydro).abs() < 0.01 * hydro, "{p} Pa at y = {y} against {hydro}");
+    assert!(
+        (p - hydro).abs() < 0.01 * hydro,
+        "{p} Pa at y = {y} against {hydro}"
+    );
     // From there up the readings fall (allowing 1 % of rho g dx between neighbouring points
     // for the particles' roughness) and vanish within one support above the surface.
     let mut last = f64::INFINITY;
     let mut y = depth - 2.0 * h;
     while y < depth + 2.0 * h {
         let p = read(y).unwrap_or(0.0);
-        assert!(p <= last + 0.01 * rho * g * dx, "{p} Pa at y = {y} after {last}");
+        assert!(
+            p <= last + 0.01 * rho * g * dx,
+            "{p} Pa at y = {y} after {last}"
+        );
         last = p;
         y += 0.25 * dx;
     }
-    assert!(last < 0.01 * rho * g * dx, "{last} Pa one support above the surface");
+    assert!(
+        last < 0.01 * rho * g * dx,
+        "{last} Pa one support above the surface"
+    );
 }

@@ -160,6 +160,9 @@ pub struct MdbcParams {
     /// Share of a full fluid side below which an edge point's velocity is scaled by its fill, in
     /// [0, 1] (see the Rust `Parameters::edge_velocity_fill`). Default 0: off.
     pub edge_velocity_fill: f64,
+    /// The log law's wall shear stress on the first layer of fluid at no-slip walls (0/1; see
+    /// the Rust `Parameters::log_law_wall_shear`). Default 0: the laminar viscous stress alone.
+    pub log_law_wall_shear: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -239,6 +242,7 @@ impl From<&Parameters> for MdbcParams {
             ppe_ilu_blocks: c_count(p.ppe_ilu_blocks),
             shift_velocity_correction: p.shift_velocity_correction.into(),
             edge_velocity_fill: p.edge_velocity_fill,
+            log_law_wall_shear: p.log_law_wall_shear.into(),
         }
     }
 }
@@ -339,6 +343,7 @@ impl MdbcParams {
                 "params.shift_velocity_correction",
             )?,
             edge_velocity_fill: self.edge_velocity_fill,
+            log_law_wall_shear: flag(self.log_law_wall_shear, "params.log_law_wall_shear")?,
             ..Parameters::default()
         };
         p.validate()
