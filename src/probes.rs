@@ -137,7 +137,8 @@ impl<'a> PointSampler<'a> {
 /// support, where the gauges put the free surface; below that the reading falls with the fill,
 /// to zero where only a few particles at the support's rim reach it. Without it a Shepard
 /// average there reads those particles' pressure at full weight: a wall sensor 15 mm above the
-/// floor, reached only by one dummy 7.5 mm lower, read that dummy's 18.8 kPa.
+/// floor, whose support held almost no water (a fluid kernel sum of 0.001 of a full side) and
+/// one active dummy 7.5 mm lower, read that dummy's 18.8 kPa.
 fn wet_share(fluid: Real, dummies: Real, volume: Real) -> Real {
     let full = 1.0 / volume - dummies;
     if full > 0.0 {
