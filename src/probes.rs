@@ -130,22 +130,15 @@ impl<'a> PointSampler<'a> {
     }
 }
 
-/// The share of a point reading's support that counts as wet: the fluid's kernel sum `fluid`
-/// there over what a full fluid side gives (`1 / volume` less the dummies' kernel sum
-/// `dummies`, every dummy counted: half a support on a flat wall, a quarter in a tank's
-/// corner), doubled and capped at one. A point is wholly wet once the water fills half of its
-/// support, where the gauges put the free surface; below that the reading falls with the fill,
-/// to zero where only a few particles at the support's rim reach it. Without it a Shepard
-/// average there reads those particles' pressure at full weight: a wall sensor 15 mm above the
-/// floor, whose support held almost no water (a fluid kernel sum of 0.001 of a full side) and
-/// one active dummy 7.5 mm lower, read that dummy's 18.8 kPa.
+/// The share of a point reading's support that counts as wet: the fill of its fluid side
+/// ([`crate::mdbc::side_fill`]), doubled and capped at one. A point is wholly wet once the water
+/// fills half of its support, where the gauges put the free surface; below that the reading falls
+/// with the fill, to zero where only a few particles at the support's rim reach it. Without it a
+/// Shepard average there reads those particles' pressure at full weight: a wall sensor 15 mm
+/// above the floor, whose support held almost no water (a fluid kernel sum of 0.001 of a full
+/// side) and one active dummy 7.5 mm lower, read that dummy's 18.8 kPa.
 fn wet_share(fluid: Real, dummies: Real, volume: Real) -> Real {
-    let full = 1.0 / volume - dummies;
-    if full > 0.0 {
-        (2.0 * fluid / full).min(1.0)
-    } else {
-        1.0
-    }
+    (2.0 * crate::mdbc::side_fill(fluid, dummies, volume)).min(1.0)
 }
 
 /// A component of a vector quantity.

@@ -153,8 +153,9 @@ fn a_probe_set_reads_the_scans_values() {
 fn a_wall_point_above_still_water_reads_what_covers_it() {
     // Still water 0.3 m deep at dx = 20 mm after it has settled: a point on the side wall reads
     // the hydrostatic pressure below the surface and falls to nothing above it, where only the
-    // rim of its support reaches the top layers. The bare Shepard average there would read
-    // those layers' pressure at full weight; the wet share takes it down with the fill.
+    // rim of its support reaches the top layers. (The top layers' pressures are small, so the
+    // bare Shepard average passes this too; the wet share itself is pinned by the rule written
+    // out in `by_hand` and checked on the moving state above.)
     let (dx, depth) = (0.02, 0.3);
     let params = Parameters {
         dx,

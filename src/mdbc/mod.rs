@@ -23,6 +23,20 @@ pub struct WallState {
     pub velocity: Vector,
 }
 
+/// The fill of a point's fluid side: the fluid's kernel sum `fluid` there over what a full fluid
+/// side gives, `1 / volume` less the dummies' kernel sum `dummies` (every dummy counted: half a
+/// support on a flat wall, a quarter in a tank's corner, more outside a convex corner). 0 without
+/// fluid; 1 where the dummies leave no fluid side. Edge points ([`Boundary::edge_fill`]) and the
+/// probes' wet share read it.
+pub fn side_fill(fluid: Real, dummies: Real, volume: Real) -> Real {
+    let full = 1.0 / volume - dummies;
+    if full > 0.0 {
+        fluid / full
+    } else {
+        1.0
+    }
+}
+
 /// Wall data of every dummy particle (indexed by dummy number `k = i - n_fluid`) and the edge points.
 #[derive(Clone, Debug, Default)]
 pub struct Boundary {
@@ -301,13 +315,11 @@ impl Boundary {
         (0..self.edges.len())
             .into_par_iter()
             .map(|e| {
-                let f: Real = fluid.range(e).map(|p| fluid.w[p]).sum();
-                let full = 1.0 / volume - dummy_sum[e];
-                if full > 0.0 {
-                    f / full
-                } else {
-                    1.0
-                }
+                side_fill(
+                    fluid.range(e).map(|p| fluid.w[p]).sum(),
+                    dummy_sum[e],
+                    volume,
+                )
             })
             .collect()
     }
