@@ -22,6 +22,7 @@ pub mod operators;
 pub mod output;
 pub mod params;
 pub mod particles;
+mod pool;
 pub mod ppe;
 pub mod predictor;
 pub mod probes;

@@ -171,8 +171,7 @@ pub fn assemble(
     }
     indices.truncate(nnz);
     data.truncate(nnz);
-    let matrix = CsrMatrix::try_new((nu, nu), indptr, indices, data)
-        .map_err(|e| format!("invalid PPE pattern: {}", e.3))?;
+    let matrix = csr_checked(nu, indptr, indices, data)?;
     Ok(PpeSystem {
         matrix,
         rhs,
@@ -187,7 +186,8 @@ impl PpeSystem {
     /// they were, the rows left in their order. This is the system [`assemble`] builds with those
     /// particles on the free surface, bit for bit (a Dirichlet particle's pressure is zero, so
     /// its column adds nothing to the right-hand side, and no other coefficient depends on it),
-    /// at the cost of one pass over the matrix. Flags of particles without a row are ignored.
+    /// at the cost of two parallel passes over the matrix. Flags of particles without a row are
+    /// ignored.
     pub fn pin_to_zero(&self, pinned: &[bool]) -> PpeSystem {
         let mut row_of = self.row_of.clone();
         let mut new_row = vec![NO_ROW; self.particle_of.len()];
@@ -205,28 +205,56 @@ impl PpeSystem {
         let nu = particle_of.len();
         let ip = self.matrix.proper_indptr();
         let (ix, v) = (self.matrix.indices(), self.matrix.data());
+        let kept: Vec<usize> = particle_of
+            .iter()
+            .map(|&pi| self.row_of[pi as usize] as usize)
+            .collect();
+        // Two parallel passes over the kept rows: the kept entries of each, then (at their
+        // offsets) the entries themselves.
+        let kept_in_row = |r: usize| {
+            (ip[r]..ip[r + 1]).filter_map(|p| {
+                let c = new_row[ix[p] as usize];
+                (c != NO_ROW).then_some((c, v[p]))
+            })
+        };
+        let counts: Vec<usize> = kept
+            .par_iter()
+            .with_min_len(ROW_CHUNK)
+            .map(|&r| kept_in_row(r).count())
+            .collect();
         let mut indptr = Vec::with_capacity(nu + 1);
         indptr.push(0usize);
-        let mut indices = Vec::with_capacity(ix.len());
-        let mut data = Vec::with_capacity(ix.len());
-        let mut rhs = Vec::with_capacity(nu);
-        for (r, &nr) in new_row.iter().enumerate() {
-            if nr == NO_ROW {
-                continue;
-            }
-            for p in ip[r]..ip[r + 1] {
-                let c = new_row[ix[p] as usize];
-                if c != NO_ROW {
-                    indices.push(c);
-                    data.push(v[p]);
+        for c in &counts {
+            indptr.push(indptr[indptr.len() - 1] + c);
+        }
+        let nnz = indptr[nu];
+        let mut indices = vec![0u32; nnz];
+        let mut data = vec![0.0; nnz];
+        let mut parts = Vec::with_capacity(nu.div_ceil(ROW_CHUNK));
+        let (mut ind_rest, mut dat_rest) = (&mut indices[..], &mut data[..]);
+        for first in (0..nu).step_by(ROW_CHUNK) {
+            let last = (first + ROW_CHUNK).min(nu);
+            let len = indptr[last] - indptr[first];
+            let (ind, i_tail) = std::mem::take(&mut ind_rest).split_at_mut(len);
+            let (dat, d_tail) = std::mem::take(&mut dat_rest).split_at_mut(len);
+            (ind_rest, dat_rest) = (i_tail, d_tail);
+            parts.push((first..last, ind, dat));
+        }
+        parts.into_par_iter().for_each(|(rows, ind, dat)| {
+            let mut at = 0;
+            for &r in &kept[rows] {
+                for (c, x) in kept_in_row(r) {
+                    ind[at] = c;
+                    dat[at] = x;
+                    at += 1;
                 }
             }
-            indptr.push(indices.len());
-            rhs.push(self.rhs[r]);
-        }
-        // Safe by construction: the kept columns are renumbered in their order, so every row
-        // stays sorted and within the new size.
-        let matrix = CsrMatrix::new((nu, nu), indptr, indices, data);
+        });
+        let rhs = kept.iter().map(|&r| self.rhs[r]).collect();
+        // The kept columns are renumbered in their order, so every row stays sorted and within
+        // the new size; `csr_checked` checks it.
+        let matrix = csr_checked(nu, indptr, indices, data)
+            .expect("pinning keeps the rows sorted and within the new size");
         PpeSystem {
             matrix,
             rhs,
@@ -236,8 +264,60 @@ impl PpeSystem {
     }
 }
 
-/// Rows per parallel task of [`assemble`].
+/// Rows per parallel task of [`assemble`] and [`PpeSystem::pin_to_zero`].
 const ROW_CHUNK: usize = 256;
+
+/// The square CSR matrix of `n` rows with these arrays, after the checks of `sprs`'s
+/// `CsMat::try_new` run in parallel chunks of rows (`sprs` runs them on one thread, which was
+/// a tenth of what a step on two threads did on one thread alone): `indptr` of `n + 1`
+/// non-decreasing offsets from 0 to the entries' count, the columns of every row strictly
+/// increasing and below `n`.
+fn csr_checked(
+    n: usize,
+    indptr: Vec<usize>,
+    indices: Vec<u32>,
+    data: Vec<Real>,
+) -> Result<CsrMatrix, String> {
+    if indptr.len() != n + 1
+        || indptr[0] != 0
+        || indptr[n] != indices.len()
+        || indices.len() != data.len()
+        || u32::try_from(n).is_err()
+    {
+        return Err(format!(
+            "invalid PPE pattern: {n} rows, {} offsets ending at {:?}, {} columns, {} values",
+            indptr.len(),
+            indptr.last(),
+            indices.len(),
+            data.len()
+        ));
+    }
+    let bad_row = (0..n)
+        .into_par_iter()
+        .with_min_len(ROW_CHUNK)
+        .find_first(|&r| {
+            indptr[r] > indptr[r + 1]
+                || indptr[r + 1] > indices.len()
+                || indices[indptr[r]..indptr[r + 1]]
+                    .windows(2)
+                    .any(|w| w[1] <= w[0])
+                || indices[indptr[r]..indptr[r + 1]]
+                    .last()
+                    .is_some_and(|&c| c as usize >= n)
+        });
+    if let Some(r) = bad_row {
+        return Err(format!(
+            "invalid PPE pattern: row {r} has decreasing offsets or unsorted or out-of-range columns"
+        ));
+    }
+    // SAFETY: the checks above are those of `CsMat::try_new` for this storage (offsets
+    // non-decreasing from 0 to the number of entries, one more than the rows; as many columns as
+    // values; each row's columns strictly increasing and below the column count; u32 columns
+    // and usize offsets wide enough), which is what `new_unchecked` asks.
+    Ok(unsafe {
+        CsrMatrix::new_unchecked(sprs::CompressedStorage::CSR, (n, n), indptr, indices, data)
+    })
+}
 
 /// Sorts entries by column and adds duplicates, in place.
 fn compress(e: &mut Vec<(u32, Real)>) {

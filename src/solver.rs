@@ -207,19 +207,6 @@ pub struct Solver {
 /// last, and its iterations are added to the step's PPE iterations.
 const CAVITATION_PASSES: usize = 3;
 
-/// Runs `f` on a thread of rayon's current pool: at once on a pool thread, else handed to the
-/// pool, the caller blocking until it returns. A step makes some hundred parallel loops; called
-/// from a thread outside the pool (a host program's main thread), each of them would be handed
-/// to the pool and waited for on its own, and every hand-over wakes a sleeping thread (on the
-/// dam break at dx = 5 mm, a fifth of a one-thread step went to the kernel's wake-ups).
-fn on_pool_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() {
-        f()
-    } else {
-        rayon::scope(|_| f())
-    }
-}
-
 /// Neighbour data and operator values at the start of a step; the pair list reads the
 /// positions of the particles it was made from.
 struct Snapshot<'a> {
@@ -680,7 +667,7 @@ impl Solver {
             ..StageTimes::default()
         };
         let (particles, report, v_max, a_max) =
-            on_pool_thread(|| self.advance(&mut boundary, dt, &mut times))?;
+            crate::pool::on_pool_awake(|| self.advance(&mut boundary, dt, &mut times))?;
         self.stage_times.add(&times);
         self.particles = particles;
         self.boundary = boundary;

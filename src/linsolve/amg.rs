@@ -74,6 +74,14 @@ const PAR_ROWS: usize = 4096;
 /// Rows per parallel task.
 const CHUNK_ROWS: usize = 1024;
 
+/// Rows from which the V-cycle's row loops (products, sweeps, prolongation) are shared with the
+/// solve's team, and the rows of each of their tasks. Small tasks: a loop of the finest level
+/// of the dam break at dx = 5 mm (about 6,300 rows) in tasks of 1,024 rows left one thread
+/// idle for up to a task at its end, and its second level (about 1,000 rows) ran on one thread.
+/// Each row is summed alone, so the split changes no result.
+const CYCLE_PAR_ROWS: usize = 512;
+const CYCLE_CHUNK_ROWS: usize = 256;
+
 /// Coarse rows per parallel task of the Galerkin product.
 const GALERKIN_BLOCK_ROWS: usize = 128;
 
@@ -967,10 +975,10 @@ impl Amg {
 
 /// Runs `f(offset, chunk)` over `v` (a value per row), in parallel for long vectors.
 fn par_rows<T: Send>(v: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
-    if v.len() < PAR_ROWS {
+    if v.len() < CYCLE_PAR_ROWS {
         f(0, v);
     } else {
-        super::team::chunks_mut(v, CHUNK_ROWS, f);
+        super::team::chunks_mut(v, CYCLE_CHUNK_ROWS, f);
     }
 }
 

@@ -7,8 +7,9 @@ use super::{CsrMatrix, SolveError};
 /// Number of rows from which [`spmv`] runs in parallel.
 pub const SPMV_PAR_ROWS: usize = 4096;
 
-/// Rows per parallel task of [`spmv`] (the minimum chunk length).
-pub const SPMV_CHUNK_ROWS: usize = 1024;
+/// Rows per parallel task of [`spmv`] (the minimum chunk length). Small, so that the threads
+/// finish a product together: each row is summed alone, so the split changes no result.
+pub const SPMV_CHUNK_ROWS: usize = 256;
 
 /// A borrowed CSR view with a zero-based row pointer.
 ///

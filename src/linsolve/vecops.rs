@@ -12,13 +12,13 @@
 //! therefore exact regardless of how they are split.
 
 /// Vector length from which the kernels run in parallel.
-pub const PAR_THRESHOLD: usize = 8192;
+pub const PAR_THRESHOLD: usize = 4096;
 
 /// Block length of the deterministic dot-product reduction.
 pub const DOT_BLOCK: usize = 4096;
 
 /// Chunk length of parallel element-wise updates.
-const UPDATE_CHUNK: usize = 4096;
+const UPDATE_CHUNK: usize = 1024;
 
 /// `sum_k vals[k] * x[cols[k]]`: one sparse row times a dense vector, summed in storage order
 /// (so the result does not depend on how rows are split among threads).
@@ -113,12 +113,25 @@ pub fn copy(x: &[f64], y: &mut [f64]) {
     for_chunks(y, |o, yc| yc.copy_from_slice(&x[o..o + yc.len()]));
 }
 
-/// Index and value of the first non-finite entry of `x`, if any.
+/// Entries per task of [`first_non_finite`].
+const SCAN_CHUNK: usize = 8192;
+
+/// Index and value of the first non-finite entry of `x`, if any. Blocks of [`SCAN_CHUNK`]
+/// entries are checked in parallel without a branch per entry (the check vectorises), and only
+/// a block that holds a non-finite entry is searched for the first one.
 pub fn first_non_finite(x: &[f64]) -> Option<(usize, f64)> {
-    x.iter()
-        .enumerate()
-        .find(|(_, v)| !v.is_finite())
-        .map(|(i, v)| (i, *v))
+    use rayon::prelude::*;
+    let all_finite = |c: &[f64]| c.iter().fold(true, |ok, v| ok & v.is_finite());
+    let block = if x.len() < PAR_THRESHOLD {
+        x.chunks(SCAN_CHUNK).position(|c| !all_finite(c))
+    } else {
+        x.par_chunks(SCAN_CHUNK).position_first(|c| !all_finite(c))
+    }?;
+    let start = block * SCAN_CHUNK;
+    x[start..]
+        .iter()
+        .position(|v| !v.is_finite())
+        .map(|k| (start + k, x[start + k]))
 }
 
 #[cfg(test)]
@@ -139,6 +152,29 @@ mod tests {
         assert_eq!(dot(&x, &y).to_bits(), reference.to_bits());
         let naive: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
         assert!((dot(&x, &y) - naive).abs() <= 1e-9 * naive.abs().max(1.0));
+    }
+
+    #[test]
+    fn the_first_non_finite_entry_is_found_on_both_paths() {
+        for n in [0, 10, PAR_THRESHOLD - 1, 5 * SCAN_CHUNK + 3] {
+            let mut x: Vec<f64> = (0..n).map(|i| i as f64 * 0.5 - 7.0).collect();
+            assert_eq!(first_non_finite(&x), None, "n = {n}");
+            if n == 0 {
+                continue;
+            }
+            // Two bad entries in different blocks (or one block), the later one first written.
+            let (early, late) = (n / 3, n - 1);
+            x[late] = f64::NAN;
+            x[early] = f64::NEG_INFINITY;
+            assert_eq!(
+                first_non_finite(&x),
+                Some((early, f64::NEG_INFINITY)),
+                "n = {n}"
+            );
+            x[early] = 1.0;
+            let (i, v) = first_non_finite(&x).unwrap();
+            assert!(i == late && v.is_nan(), "n = {n}");
+        }
     }
 
     #[test]
