@@ -112,19 +112,9 @@ pub fn apply_log_law_wall_shear(
 ) {
     let nf = v_star.len();
     v_star.par_iter_mut().enumerate().for_each(|(i, vs)| {
-        let mut nearest: Option<(Real, usize)> = None;
-        for k in pairs.range(i) {
-            let j = pairs.j[k] as usize;
-            if j < nf {
-                continue;
-            }
-            let d = j - nf;
-            let y = (positions[i] - boundary.edges[boundary.edge_of[d]]).dot(&boundary.normal[d]);
-            if nearest.map_or(true, |(s, _)| y < s) {
-                nearest = Some((y, d));
-            }
-        }
-        let Some((y, d)) = nearest else { return };
+        let Some((y, d)) = boundary.nearest_wall(pairs, i, nf, positions[i]) else {
+            return;
+        };
         if y >= dx || boundary.walls[boundary.wall_of[d]].condition != WallCondition::NoSlip {
             return;
         }

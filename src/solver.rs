@@ -774,16 +774,11 @@ impl Solver {
         let wall_distance: Vec<Real> = (0..nf)
             .into_par_iter()
             .map(|i| {
-                pairs
-                    .range(i)
-                    .filter(|&k| pairs.j[k] as usize >= nf)
-                    .map(|k| {
-                        let d = pairs.j[k] as usize - nf;
-                        (particles.position[i] - boundary.edges[boundary.edge_of[d]])
-                            .dot(&boundary.normal[d])
-                            .max(0.0)
-                    })
-                    .fold(Real::INFINITY, Real::min)
+                // The nearest distance, at least 0: the smallest of the distances each at
+                // least 0.
+                boundary
+                    .nearest_wall(&pairs, i, nf, particles.position[i])
+                    .map_or(Real::INFINITY, |(y, _)| y.max(0.0))
             })
             .collect();
         times.operators += lap.split();
@@ -1216,20 +1211,7 @@ impl Solver {
             let corrections: Vec<Option<Vector>> = (0..nf)
                 .into_par_iter()
                 .map(|i| {
-                    let r = particles.position[i];
-                    let mut best: Option<(Real, usize)> = None;
-                    for k in pairs.range(i) {
-                        let j = pairs.j[k] as usize;
-                        if j < nf {
-                            continue;
-                        }
-                        let d = j - nf;
-                        let s = (r - boundary.edges[boundary.edge_of[d]]).dot(&boundary.normal[d]);
-                        if best.map_or(true, |(b, _)| s < b) {
-                            best = Some((s, d));
-                        }
-                    }
-                    let (s, d) = best?;
+                    let (s, d) = boundary.nearest_wall(pairs, i, nf, particles.position[i])?;
                     if s >= limit {
                         return None;
                     }

@@ -258,7 +258,7 @@ pub fn advance(inp: &Inputs, k: &[Real], eps: &[Real]) -> Update {
                     nu_t[j]
                 } else {
                     let d = j - nf;
-                    let y = (inp.position[i] - b.edges[b.edge_of[d]]).dot(&b.normal[d]);
+                    let y = b.normal_distance(d, inp.position[i]);
                     if wall.map_or(true, |(s, _)| y < s) {
                         wall = Some((y, d));
                     }

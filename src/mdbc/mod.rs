@@ -155,6 +155,39 @@ impl Boundary {
         self.normal.is_empty()
     }
 
+    /// Distance from `r` to the wall of dummy `k` along that dummy's normal (positive on the
+    /// fluid side): the distance to the wall line through the dummy's edge point.
+    #[inline]
+    pub fn normal_distance(&self, k: usize, r: Vector) -> Real {
+        (r - self.edges[self.edge_of[k]]).dot(&self.normal[k])
+    }
+
+    /// The nearest wall of fluid particle `i` at `r`: over its dummy neighbours in `pairs` (a
+    /// list whose points are the `n_fluid` fluid particles, dummies numbered from `n_fluid`),
+    /// the smallest [`Boundary::normal_distance`] and that dummy (the first in the list among
+    /// equal distances); `None` when no dummy is a neighbour.
+    pub fn nearest_wall(
+        &self,
+        pairs: &Pairs,
+        i: usize,
+        n_fluid: usize,
+        r: Vector,
+    ) -> Option<(Real, usize)> {
+        let mut nearest: Option<(Real, usize)> = None;
+        for k in pairs.range(i) {
+            let j = pairs.j[k] as usize;
+            if j < n_fluid {
+                continue;
+            }
+            let d = j - n_fluid;
+            let y = self.normal_distance(d, r);
+            if nearest.map_or(true, |(s, _)| y < s) {
+                nearest = Some((y, d));
+            }
+        }
+        nearest
+    }
+
     /// Velocity of the wall of dummy `k`.
     #[inline]
     pub fn wall_velocity(&self, k: usize) -> Vector {
