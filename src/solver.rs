@@ -1160,6 +1160,7 @@ impl Solver {
         );
         let ppe_unknowns = x.len();
         drop((system, x));
+        times.assembly += lap.split();
         // The new state, made after the solve: the particles as they were, with the pressure,
         // free surface and turbulence fields the step has found (the stages below move the
         // particles and set their velocities).
@@ -1183,8 +1184,8 @@ impl Solver {
             eps,
             nu_t,
         };
-
-        times.assembly += lap.split();
+        // The copy of the state is the failed step's guarantee, not the PPE's.
+        times.other += lap.split();
 
         // 10. Corrector (Eq. 7) and positions (Eq. 8).
         let v_new = corrector::correct(
