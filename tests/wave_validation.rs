@@ -4,7 +4,9 @@
 
 use mdbc_isph::case::Case;
 use mdbc_isph::validation::breakwater::{wave_loads, write_breakwater_report};
-use mdbc_isph::validation::wave_train::{rmse, write_wave_train_report, WaveTrainSetup};
+use mdbc_isph::validation::wave_train::{
+    paper_profile_rmse, rmse, write_wave_train_report, WaveTrainSetup,
+};
 use mdbc_isph::waves::analysis::harmonic_fit;
 use mdbc_isph::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
 use std::f64::consts::PI;
@@ -31,13 +33,15 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 /// Writes a probe log with one column per probe of `setup`'s case: gauges from `eta(x, t)`
 /// (elevation above still water), velocity and pressure probes from the theory (nan above the
-/// surface), sampled every `dt` to `t_end`.
+/// surface), sampled every `dt` to `t_end`; `offsets` (m/s, Pa) added to every velocity and
+/// pressure reading in the water.
 fn synthetic_log(
     case: &Case,
     theory: &StreamFunctionWave,
     eta: &dyn Fn(f64, f64) -> f64,
     dt: f64,
     t_end: f64,
+    offsets: (f64, f64),
 ) -> String {
     use mdbc_isph::case::CaseProbe;
     let d = theory.depth;
@@ -55,14 +59,14 @@ fn synthetic_log(
                 CaseProbe::Elevation { x, .. } => d + eta(*x, t),
                 CaseProbe::Velocity { point, .. } => {
                     if point[1] < theory.surface_height(point[0], t) {
-                        theory.velocity(point[0], point[1], t).0
+                        theory.velocity(point[0], point[1], t).0 + offsets.0
                     } else {
                         f64::NAN
                     }
                 }
                 CaseProbe::Pressure { point, .. } => {
                     if point[1] < theory.surface_height(point[0], t) {
-                        theory.pressure(point[0], point[1], t, RHO)
+                        theory.pressure(point[0], point[1], t, RHO) + offsets.1
                     } else {
                         f64::NAN
                     }
@@ -113,7 +117,14 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
     // heights H, period T, no reflection, profiles equal to the theory.
     let case = shipped("wave_train_h010.toml");
     let theory = closed_flume_wave(&case);
-    let log = synthetic_log(&case, &theory, &|x, t| theory.elevation(x, t), 0.005, 20.0);
+    let log = synthetic_log(
+        &case,
+        &theory,
+        &|x, t| theory.elevation(x, t),
+        0.005,
+        20.0,
+        (0.0, 0.0),
+    );
     let dir = temp_dir("sf");
     std::fs::write(dir.join("probes.csv"), log).unwrap();
     let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
@@ -205,6 +216,49 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
 }
 
 #[test]
+fn the_profile_errors_are_reported_over_sqrt_g_d_and_rho_g_d_beside_the_papers() {
+    // The H = 0.1 m wave train's probes fed with the stream-function wave, every velocity
+    // reading 0.05 m/s and every pressure reading 200 Pa too high: the profile RMSE are then
+    // 0.05 m/s and 200 Pa (to the round-off of the theory against itself, under 1e-3 and 2 Pa,
+    // the test above), and over sqrt(g d) = sqrt(9.81 * 0.5) = 2.2147 m/s and rho g d = 4.905
+    // kPa: 0.0226 and 0.0408 (by hand). The paper's Fig. 17 values stand beside them.
+    let case = shipped("wave_train_h010.toml");
+    let theory = closed_flume_wave(&case);
+    let log = synthetic_log(
+        &case,
+        &theory,
+        &|x, t| theory.elevation(x, t),
+        0.005,
+        20.0,
+        (0.05, 200.0),
+    );
+    let dir = temp_dir("nd");
+    std::fs::write(dir.join("probes.csv"), log).unwrap();
+    let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
+    let report = std::fs::read_to_string(&s.report).unwrap();
+    let row = |q: &str| {
+        report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {q} |")))
+            .unwrap_or_else(|| panic!("no {q} row"))
+            .to_string()
+    };
+    for (q, by_hand, paper) in [
+        ("u", "0.0226 / 0.0226", "0.062 / 0.0135"),
+        ("p_tot", "0.0408 / 0.0408", "0.0054 / 0.0118"),
+        ("p_dyn", "0.0408 / 0.0408", "0.0515 / 0.026"),
+    ] {
+        let r = row(q);
+        assert!(r.contains(by_hand), "{r} lacks {by_hand}");
+        assert!(r.contains(paper), "{r} lacks the paper's {paper}");
+    }
+    // Another wave has no value of the paper beside it.
+    assert_eq!(paper_profile_rmse(0.5, 0.08), None);
+    assert!(paper_profile_rmse(0.5, 0.05).is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_reflected_wave_is_measured_by_the_gauge_pair() {
     // Incident stream-function wave plus a linear reflected wave of amplitude a_R = 0.2 a_1,
     // a_1 the incident wave's first-harmonic amplitude: Kr = 0.2.
@@ -216,7 +270,7 @@ fn a_reflected_wave_is_measured_by_the_gauge_pair() {
     let a1 = harmonic_fit(&t, &e, theory.period).unwrap().amplitude;
     let k = theory.k;
     let eta = |x: f64, t: f64| theory.elevation(x, t) + 0.2 * a1 * (k * x + omega * t).cos();
-    let log = synthetic_log(&case, &theory, &eta, 0.005, 20.0);
+    let log = synthetic_log(&case, &theory, &eta, 0.005, 20.0, (0.0, 0.0));
     let dir = temp_dir("refl");
     std::fs::write(dir.join("probes.csv"), log).unwrap();
     let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();

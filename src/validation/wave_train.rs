@@ -269,6 +269,32 @@ pub struct ProfileResult {
     pub dynamic_pressure: Vec<(Real, Real, Real)>,
 }
 
+/// The RMSE of the paper's profiles against SAWW under the third crest and trough (section
+/// 4.2: Fig. 16, H = 0.05 m; Fig. 17, H = 0.1 m; both at d = 0.5 m), as (crest, trough) for
+/// u, p_tot and p_dyn, printed as the paper gives them (it states no units); `None` for another
+/// wave.
+pub fn paper_profile_rmse(depth: Real, height: Real) -> Option<[(&'static str, &'static str); 3]> {
+    let near = |a: Real, b: Real| (a - b).abs() < 1e-6;
+    if !near(depth, 0.5) {
+        return None;
+    }
+    if near(height, 0.05) {
+        Some([
+            ("0.0655", "0.036"),
+            ("0.0114", "0.0111"),
+            ("0.034", "0.0159"),
+        ])
+    } else if near(height, 0.1) {
+        Some([
+            ("0.062", "0.0135"),
+            ("0.0054", "0.0118"),
+            ("0.0515", "0.026"),
+        ])
+    } else {
+        None
+    }
+}
+
 /// Root-mean-square difference of the run against the theory over the points, `None` for none.
 pub fn rmse(points: &[(Real, Real, Real)]) -> Option<Real> {
     if points.is_empty() {
@@ -846,30 +872,60 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
             );
             let _ = writeln!(
                 o,
-                "| quantity | crest RMSE | trough RMSE | points (crest, trough) |"
+                "| quantity | crest RMSE | trough RMSE | crest / trough, over sqrt(g d) or \
+                 rho g d | the paper, crest / trough | points (crest, trough) |"
             );
-            let _ = writeln!(o, "|---|---|---|---|");
+            let _ = writeln!(o, "|---|---|---|---|---|---|");
             let f = |x: Option<Real>, scale: Real, unit: &str| {
                 x.map_or("-".to_string(), |v| format!("{:.4} {unit}", v * scale))
             };
-            for (label, c, t, scale, unit) in [
-                ("u", &crest.velocity, &trough.velocity, 1.0, "m/s"),
-                ("p_tot", &crest.pressure, &trough.pressure, 1e-3, "kPa"),
+            let paper = paper_profile_rmse(m.depth, m.height);
+            let (u_ref, p_ref) = ((G * m.depth).sqrt(), RHO * G * m.depth);
+            for (k, (label, c, t, scale, unit, reference)) in [
+                ("u", &crest.velocity, &trough.velocity, 1.0, "m/s", u_ref),
+                (
+                    "p_tot",
+                    &crest.pressure,
+                    &trough.pressure,
+                    1e-3,
+                    "kPa",
+                    p_ref,
+                ),
                 (
                     "p_dyn",
                     &crest.dynamic_pressure,
                     &trough.dynamic_pressure,
                     1e-3,
                     "kPa",
+                    p_ref,
                 ),
-            ] {
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let nd = |x: Option<Real>| {
+                    x.map_or("-".to_string(), |v| format!("{:.4}", v / reference))
+                };
                 let _ = writeln!(
                     o,
-                    "| {label} | {} | {} | {}, {} |",
+                    "| {label} | {} | {} | {} / {} | {} | {}, {} |",
                     f(rmse(c), scale, unit),
                     f(rmse(t), scale, unit),
+                    nd(rmse(c)),
+                    nd(rmse(t)),
+                    paper.map_or("-".to_string(), |p| format!("{} / {}", p[k].0, p[k].1)),
                     c.len(),
                     t.len()
+                );
+            }
+            if paper.is_some() {
+                let _ = writeln!(
+                    o,
+                    "\nThe paper's values (its Fig. 16 for H = 0.05 m, Fig. 17 for H = 0.1 m, \
+                     against SAWW) come without units. They are of the size of the \
+                     non-dimensional column (velocity over sqrt(g d) = {u_ref:.3} m/s, pressure \
+                     over rho g d = {:.3} kPa), which is this report's reading of them.",
+                    p_ref * 1e-3
                 );
             }
             let _ = writeln!(
