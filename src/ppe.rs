@@ -268,8 +268,8 @@ impl PpeSystem {
 const ROW_CHUNK: usize = 256;
 
 /// The square CSR matrix of `n` rows with these arrays, after the checks of `sprs`'s
-/// `CsMat::try_new` run in parallel chunks of rows (`sprs` runs them on one thread, which was
-/// a tenth of what a step on two threads did on one thread alone): `indptr` of `n + 1`
+/// `CsMat::try_new` run in parallel chunks of rows (`sprs` runs them on one thread: 7 % of the
+/// time one thread of two ran alone in a profile of the dam break): `indptr` of `n + 1`
 /// non-decreasing offsets from 0 to the entries' count, the columns of every row strictly
 /// increasing and below `n`.
 fn csr_checked(
@@ -410,6 +410,38 @@ mod tests {
     /// them on the free surface: fluid rows (their neighbours' columns dropped), dummy rows
     /// (their mirror weights' columns dropped, the dummy's own two entries summed either way)
     /// and the numbering of the unknowns.
+    #[test]
+    fn checked_matrices_refuse_what_try_new_refuses() {
+        // 3 x 3 with rows [0, 1], [2], [] and more rows than one parallel chunk.
+        let ok = csr_checked(3, vec![0, 2, 3, 3], vec![0, 1, 2], vec![1.0, 2.0, 3.0]).unwrap();
+        assert_eq!(ok.nnz(), 3);
+        assert_eq!(ok.outer_view(1).unwrap().indices(), &[2]);
+        let n = 3 * ROW_CHUNK + 5;
+        let diag = |n: usize| (0..=n).collect::<Vec<usize>>();
+        let ind: Vec<u32> = (0..n as u32).collect();
+        assert!(csr_checked(n, diag(n), ind.clone(), vec![1.0; n]).is_ok());
+        let bad = [
+            // offsets: too few, not from 0, decreasing, not ending at the entry count
+            csr_checked(3, vec![0, 2, 3], vec![0, 1, 2], vec![1.0; 3]),
+            csr_checked(3, vec![1, 2, 3, 3], vec![0, 1, 2], vec![1.0; 3]),
+            csr_checked(3, vec![0, 2, 1, 3], vec![0, 1, 2], vec![1.0; 3]),
+            csr_checked(3, vec![0, 1, 2, 2], vec![0, 1, 2], vec![1.0; 3]),
+            // values and columns of different lengths
+            csr_checked(3, vec![0, 2, 3, 3], vec![0, 1, 2], vec![1.0; 2]),
+            // a repeated and a decreasing column, a column out of range
+            csr_checked(3, vec![0, 2, 3, 3], vec![1, 1, 2], vec![1.0; 3]),
+            csr_checked(3, vec![0, 2, 3, 3], vec![1, 0, 2], vec![1.0; 3]),
+            csr_checked(3, vec![0, 2, 3, 3], vec![0, 1, 3], vec![1.0; 3]),
+        ];
+        for (k, r) in bad.iter().enumerate() {
+            assert!(r.is_err(), "case {k} accepted");
+        }
+        // A bad row in the last parallel chunk.
+        let mut late = ind;
+        late[n - 1] = n as u32;
+        assert!(csr_checked(n, diag(n), late, vec![1.0; n]).is_err());
+    }
+
     #[test]
     fn pinning_equals_assembling_with_those_particles_on_the_surface() {
         let dx = 0.02;
