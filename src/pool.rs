@@ -22,8 +22,8 @@
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Polls of a waiting thread without work before it starts yielding its time slice between
-/// polls (about a millisecond of `pause` instructions).
+/// Polls of a waiting thread without work (each a search of the pool's queues and a `pause`)
+/// before it starts yielding its time slice between polls.
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
 
 /// Runs `f` on a thread of rayon's current pool: at once on a pool thread, else handed to the
