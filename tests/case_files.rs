@@ -461,6 +461,27 @@ fn still_water_output_read_back_is_hydrostatic() {
     assert_eq!(summary["parameters"]["dx"], 0.02);
     assert_eq!(summary["version"], env!("CARGO_PKG_VERSION"));
     assert!(summary["ppe_iterations"]["max"].as_u64().unwrap() > 0);
+    // The stages' seconds: one tally per step of the run, their sum the total, which the
+    // step's share of the wall-clock bounds (the rest is probes, frames and start-up).
+    let st = &summary["stage_seconds"];
+    assert_eq!(st["steps"], summary["steps"]);
+    let names = [
+        "neighbours",
+        "operators",
+        "walls",
+        "turbulence",
+        "predictor",
+        "assembly",
+        "solve",
+        "corrector",
+        "shifting",
+        "other",
+    ];
+    let sum: f64 = names.iter().map(|n| st[n].as_f64().unwrap()).sum();
+    let total = st["total"].as_f64().unwrap();
+    assert!((sum - total).abs() <= 1e-9 * total, "{sum} against {total}");
+    assert!(st["solve"].as_f64().unwrap() > 0.0 && st["neighbours"].as_f64().unwrap() > 0.0);
+    assert!(total <= summary["wall_clock_s"].as_f64().unwrap(), "{st}");
     let as_run = fs::read_to_string(out.join("case.toml")).unwrap();
     assert!(as_run.contains("dx = 0.02"), "{as_run}");
 

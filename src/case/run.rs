@@ -818,6 +818,14 @@ impl Run {
             None
         };
         let params = self.solver.parameters();
+        // Where this session's steps spent their time (a resumed run: since the resume).
+        let times = self.solver.stage_times();
+        let mut stages = serde_json::Map::new();
+        stages.insert("steps".into(), times.steps.into());
+        for (name, d) in times.stages() {
+            stages.insert(name.into(), d.as_secs_f64().into());
+        }
+        stages.insert("total".into(), times.total().as_secs_f64().into());
         serde_json::json!({
             "case": self.case.name,
             "version": env!("CARGO_PKG_VERSION"),
@@ -841,6 +849,7 @@ impl Run {
             "wall_clock_s": self.book.wall_clock_s + self.started.elapsed().as_secs_f64(),
             "ppe_iterations": { "mean": mean, "max": self.book.iterations_max },
             "ppe_backend": self.case.ppe.backend,
+            "stage_seconds": stages,
             "resumed_from": self.book.resumed_from,
             "parameters": params,
         })
