@@ -22,9 +22,21 @@
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Polls of a waiting thread without work (each a search of the pool's queues and a `pause`)
-/// before it starts yielding its time slice between polls.
+/// Polls of a waiting thread without work before it starts yielding its time slice between
+/// polls.
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+
+/// One wait of a thread that polls for work and found none, `idle` the polls since it last had
+/// some: a `pause` for the first [`SPINS_BEFORE_YIELD`], then its time slice given up. The
+/// waiting threads of [`on_pool_awake`] and the solve's team (`linsolve::team`) wait so.
+pub(crate) fn wait_idle(idle: &mut u32) {
+    if *idle < SPINS_BEFORE_YIELD {
+        *idle += 1;
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
 
 /// Runs `f` on a thread of rayon's current pool: at once on a pool thread, else handed to the
 /// pool with the caller blocking until it returns. Called from a thread outside the pool (a
@@ -87,11 +99,8 @@ fn awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
                 while !done.load(Ordering::Acquire) {
                     if let Some(rayon::Yield::Executed) = rayon::yield_now() {
                         idle = 0;
-                    } else if idle < SPINS_BEFORE_YIELD {
-                        idle += 1;
-                        std::hint::spin_loop();
                     } else {
-                        std::thread::yield_now();
+                        wait_idle(&mut idle);
                     }
                 }
             });

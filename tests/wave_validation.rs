@@ -5,7 +5,7 @@
 use mdbc_isph::case::Case;
 use mdbc_isph::validation::breakwater::{wave_loads, write_breakwater_report};
 use mdbc_isph::validation::wave_train::{
-    paper_profile_rmse, rmse, write_wave_train_report, WaveTrainSetup,
+    paper_profile_rmse, rmse, write_wave_train_report, WaveTrainSetup, WaveTrainSummary,
 };
 use mdbc_isph::waves::analysis::harmonic_fit;
 use mdbc_isph::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
@@ -110,11 +110,14 @@ fn shipped_wave_train_cases_have_gauges_a_reflection_pair_and_a_profile_at_three
     }
 }
 
-#[test]
-fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
-    // The H = 0.1 m wave train's probes fed with the closed-flume stream-function wave itself
-    // from t = 0, sampled at the case's 200 Hz. Every figure of the report is then known:
-    // heights H, period T, no reflection, profiles equal to the theory.
+/// The report of the shipped H = 0.1 m wave train on a record of the closed-flume stream-function
+/// wave itself from t = 0 (sampled at the case's 200 Hz, to 20 s), with `offsets` on its
+/// velocity and pressure readings (`synthetic_log`): the theory, the summary, the report's text
+/// and the directory it was written to.
+fn stream_function_report(
+    offsets: (f64, f64),
+    tag: &str,
+) -> (StreamFunctionWave, WaveTrainSummary, String, PathBuf) {
     let case = shipped("wave_train_h010.toml");
     let theory = closed_flume_wave(&case);
     let log = synthetic_log(
@@ -123,12 +126,21 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
         &|x, t| theory.elevation(x, t),
         0.005,
         20.0,
-        (0.0, 0.0),
+        offsets,
     );
-    let dir = temp_dir("sf");
+    let dir = temp_dir(tag);
     std::fs::write(dir.join("probes.csv"), log).unwrap();
     let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
     let report = std::fs::read_to_string(&s.report).unwrap();
+    (theory, s, report, dir)
+}
+
+#[test]
+fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
+    // The H = 0.1 m wave train's probes fed with the closed-flume stream-function wave itself
+    // from t = 0, sampled at the case's 200 Hz. Every figure of the report is then known:
+    // heights H, period T, no reflection, profiles equal to the theory.
+    let (theory, s, report, dir) = stream_function_report((0.0, 0.0), "sf");
     let mut read = 0;
     for (g, r) in &s.gauges {
         let r = r.as_ref().unwrap_or_else(|| panic!("{}: no waves", g.name));
@@ -163,9 +175,7 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
         let a2 = 2.0 * c2.hypot(s2) / n as f64;
         // Read over the window after the free second harmonic's front (at 0.62 m/s for
         // T / 2 = 0.78 s), where that spans two periods: at 3 m, not at 9 m and beyond in 20 s.
-        let start = WaveTrainSetup::from_case(&case)
-            .unwrap()
-            .second_harmonic_start(g.x);
+        let start = s.setup.second_harmonic_start(g.x);
         if start + 2.0 * theory.period <= 20.0 {
             assert!(
                 (r.second_harmonic - a2).abs() < 1e-6,
@@ -222,20 +232,7 @@ fn the_profile_errors_are_reported_over_sqrt_g_d_and_rho_g_d_beside_the_papers()
     // 0.05 m/s and 200 Pa (to the round-off of the theory against itself, under 1e-3 and 2 Pa,
     // the test above), and over sqrt(g d) = sqrt(9.81 * 0.5) = 2.2147 m/s and rho g d = 4.905
     // kPa: 0.0226 and 0.0408 (by hand). The paper's Fig. 17 values stand beside them.
-    let case = shipped("wave_train_h010.toml");
-    let theory = closed_flume_wave(&case);
-    let log = synthetic_log(
-        &case,
-        &theory,
-        &|x, t| theory.elevation(x, t),
-        0.005,
-        20.0,
-        (0.05, 200.0),
-    );
-    let dir = temp_dir("nd");
-    std::fs::write(dir.join("probes.csv"), log).unwrap();
-    let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
-    let report = std::fs::read_to_string(&s.report).unwrap();
+    let (_, _, report, dir) = stream_function_report((0.05, 200.0), "nd");
     let row = |q: &str| {
         report
             .lines()

@@ -26,9 +26,6 @@ use rayon::prelude::*;
 /// Most chunks of one loop (the chunk counter's 16 bits).
 const MAX_CHUNKS: usize = 0xffff;
 
-/// Polls of an idle helper before it starts yielding its time slice between polls.
-const SPINS_BEFORE_YIELD: u32 = 1 << 14;
-
 /// A loop's body, its lifetime erased: valid while the loop that published it runs.
 type Job = *const (dyn Fn(usize, usize) + Sync);
 
@@ -120,12 +117,7 @@ impl Team {
             if self.quit.load(Ordering::Acquire) {
                 return;
             }
-            if idle < SPINS_BEFORE_YIELD {
-                idle += 1;
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
+            crate::pool::wait_idle(&mut idle);
         }
     }
 
