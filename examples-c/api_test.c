@@ -311,6 +311,7 @@ static MdbcSolver *test_constructor(const MdbcParams *good, MdbcGeometry *g) {
     BAD_PARAM(edge_velocity_fill, 1.5, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(edge_velocity_fill, NAN, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(log_law_wall_shear, 2, MDBC_STATUS_INVALID_ARGUMENT);
+    BAD_PARAM(free_surface_connected, -1, MDBC_STATUS_INVALID_ARGUMENT);
 #undef BAD_PARAM
 
     /* Fluid outside the walls: a geometry error. */

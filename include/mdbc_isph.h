@@ -512,6 +512,12 @@ typedef struct MdbcParams {
    * the Rust `Parameters::log_law_wall_shear`). Default 0: the laminar viscous stress alone.
    */
   int32_t log_law_wall_shear;
+  /**
+   * Keep on the free surface only flagged particles linked by flagged neighbours to one whose
+   * divergence of position is below the threshold (0/1; see the Rust
+   * `Parameters::free_surface_connected`). Default 0: the scan's flags as they are.
+   */
+  int32_t free_surface_connected;
 } MdbcParams;
 
 /**

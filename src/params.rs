@@ -72,6 +72,16 @@ pub struct Parameters {
     /// it cuts the pressure noise 60-100 times at 9-12 s of the 18 m wave train).
     #[serde(default = "default_free_surface_interior_eigenvalue")]
     pub free_surface_interior_eigenvalue: Real,
+    /// Keep on the free surface only the flagged particles that a chain of flagged neighbours
+    /// links to one whose divergence of position is below `free_surface_threshold`
+    /// ([`crate::free_surface::connected_to_open_surface`]): a cluster the scan alone flagged
+    /// inside full supports (a gap of a disordered bulk, a void of a particle or two under the
+    /// water) is interior. Its `p = 0` is otherwise a hole in the pressure field: on the dam
+    /// break's far wall one such particle in the corner, 0.2 m under the water, pulled the
+    /// sensors from 0.8 to 0.2 rho g d for a few steps, followed by a spike. Default false (the
+    /// scan's flags as they are).
+    #[serde(default)]
+    pub free_surface_connected: bool,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
     /// shifting diffusivity. Default 0. The constant form shifts water at rest too: still water
     /// at dx = 0.01 m drifts into an instability within 2 s at 0.1 and within 5 s at 0.02.
@@ -330,6 +340,7 @@ impl Default for Parameters {
             },
             free_surface_threshold: 1.5,
             free_surface_interior_eigenvalue: default_free_surface_interior_eigenvalue(),
+            free_surface_connected: false,
             shift_coefficient: 0.0,
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,

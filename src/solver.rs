@@ -757,6 +757,18 @@ impl Solver {
             self.kernel.h(),
             nf,
         );
+        let free_surface = if self.params.free_surface_connected {
+            free_surface::connected_to_open_surface(
+                &pairs,
+                &div_r,
+                self.params.free_surface_threshold,
+                &free_surface,
+                self.kernel.h(),
+                nf,
+            )
+        } else {
+            free_surface
+        };
         let correction = corrections.matrices;
         let surface_distance: Vec<Real> = (0..nf)
             .into_par_iter()

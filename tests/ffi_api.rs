@@ -333,6 +333,11 @@ fn params_defaults_and_validation() {
             "log_law_wall_shear",
         ),
         (
+            Box::new(|p| p.free_surface_connected = -1),
+            MdbcStatus::InvalidArgument,
+            "free_surface_connected",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

@@ -501,6 +501,95 @@ fn interior_gate_sits_between_the_bulk_and_the_surface() {
     }
 }
 
+/// The free surface kept to what is open to the air (`free_surface::connected_to_open_surface`).
+/// The still tank (0.3 m x 0.2 m, dx = 10 mm) with every particle moved by up to +-0.25 dx in
+/// each direction (the interior gate's test's disordered bulk), without the gate: the scan flags
+/// particles more than 3 dx under the surface, each a p = 0 hole in the water. With a void cut
+/// in it, the particles within 3.6 dx of (0.205, 0.105) (37 of the lattice: the points (i, j) dx
+/// from the particle there with i^2 + j^2 <= 12), and a drop of one particle 5 dx above the
+/// surface. None of the deep flags (more than 6 dx from the void's centre: the scan's flags
+/// next to the rim's are linked to it) is linked to the air and none stays; of the top row's
+/// flags and the void's rim, all stay, as does the drop.
+#[test]
+fn only_flags_linked_to_open_air_stay_on_the_free_surface() {
+    use mdbc_isph::free_surface;
+    let g = generate(
+        &presets::still_tank(0.3, 0.2, 0.3),
+        DX,
+        &GeometryOptions::default(),
+    )
+    .expect("valid");
+    let void = Vector::new(0.205, 0.105);
+    let mut seed: u64 = 12345;
+    let mut jitter = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        0.5 * DX * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+    };
+    let lattice: Vec<Vector> = g
+        .fluid
+        .iter()
+        .copied()
+        .filter(|r| (r - void).norm() > 3.6 * DX)
+        .collect();
+    assert_eq!(g.fluid.len() - lattice.len(), 37);
+    let mut fluid: Vec<Vector> = lattice
+        .iter()
+        .map(|r| r + Vector::new(jitter(), jitter()))
+        .collect();
+    fluid.push(Vector::new(0.155, 0.2 + 5.0 * DX));
+    let nf = fluid.len();
+    let mut pos = fluid;
+    pos.extend(g.dummies.iter().map(|d| d.position));
+    let k = WendlandC2::new(1.3 * DX);
+    let grid = CellGrid::build(&pos, k.support());
+    let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
+    let v = DX * DX;
+    let div_r = operators::position_divergence(&pairs, v);
+    let lambda = operators::correction_matrices(&pairs, v, 0.2, 0.45).smallest_eigenvalue;
+    let flags = free_surface::detect(&pairs, &div_r, 1.5, 0.0, &lambda, k.h(), nf);
+    let kept = free_surface::connected_to_open_surface(&pairs, &div_r, 1.5, &flags, k.h(), nf);
+    let count =
+        |f: &[bool], sel: &dyn Fn(usize) -> bool| (0..nf).filter(|&i| f[i] && sel(i)).count();
+    let rim = |i: usize| (lattice.get(i).unwrap_or(&pos[i]) - void).norm() < 6.0 * DX;
+    let top = |i: usize| i + 1 < nf && lattice[i].y > 0.2 - DX;
+    let deep = |i: usize| i + 1 < nf && lattice[i].y < 0.2 - 3.0 * DX && !rim(i);
+    println!(
+        "flags: deep {} -> {}, void rim {} -> {}, top row {} -> {}, drop {} -> {}",
+        count(&flags, &deep),
+        count(&kept, &deep),
+        count(&flags, &rim),
+        count(&kept, &rim),
+        count(&flags, &top),
+        count(&kept, &top),
+        flags[nf - 1],
+        kept[nf - 1]
+    );
+    // It only ever unflags.
+    assert!((0..nf).all(|i| !kept[i] || flags[i]));
+    assert!(
+        count(&flags, &deep) > 0,
+        "the scan flagged no deep particle"
+    );
+    assert_eq!(count(&kept, &deep), 0, "deep flags stayed");
+    let rim_flags = count(&flags, &rim);
+    assert!(rim_flags > 0);
+    assert_eq!(
+        count(&kept, &rim),
+        rim_flags,
+        "the void lost its free surface"
+    );
+    let top_flags = count(&flags, &top);
+    assert!(top_flags > 0);
+    assert_eq!(
+        count(&kept, &top),
+        top_flags,
+        "the top row lost its free surface"
+    );
+    assert!(flags[nf - 1] && kept[nf - 1], "the drop");
+}
+
 /// The neighbour lists against a brute-force search over every pair: the same neighbours in
 /// index order, and the kernel data bit for bit what the kernel gives for each pair (the
 /// gradient included where a point coincides with a particle, which the kernel sets to zero),

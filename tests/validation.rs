@@ -805,3 +805,51 @@ fn a_coarse_dam_break_follows_the_measurement_before_the_impact() {
     }
     let _ = fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_coarse_dam_break_reads_the_far_wall_pressures() {
+    // The shipped case at dx = 20 mm for its whole 3 s (15 particles over the column's height;
+    // about 1,400 steps, a few seconds of wall-clock), through the impact, the run-up and the
+    // splash-down, compared with the measured pressures over t sqrt(g/d) = 0-7.1.
+    let dir = scratch("dambreak_pressures");
+    let run = dir.join("run");
+    let status = Command::new(env!("CARGO_BIN_EXE_mdbc-isph"))
+        .args(["validate", "dambreak", "--dx", "0.02", "--out"])
+        .arg(&run)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(
+        status.success(),
+        "mdbc-isph validate dambreak failed: {status}"
+    );
+    let summary = write_report(&run.join("probes.csv"), None, &dir.join("report")).unwrap();
+    // Measured at dx = 20 mm, two realisations each (PPE tolerance 1e-6 and 1.1e-6), with and
+    // without `free_surface_connected`: P1-P4 0.115-0.117 / 0.152-0.156 / 0.175-0.181 /
+    // 0.253-0.258 (0.07-0.10 / 0.10-0.11 / 0.11-0.12 / 0.14-0.15 at dx = 5 mm, the paper's
+    // 0.073 / 0.077 / 0.087 / 0.14). The bounds leave 1.3 times the worst. For scale: a sensor
+    // that reads nothing scores 0.24 / 0.36 / 0.40 / 0.47, and the measurement itself moved by
+    // 17 ms (0.1 in t sqrt(g/d)) 0.094 / 0.106 / 0.096 / 0.052, the impact's spike being most
+    // of what a time error costs.
+    for (name, bound) in [("P1", 0.15), ("P2", 0.20), ("P3", 0.23), ("P4", 0.33)] {
+        let probe = summary.probe(name).unwrap();
+        let nrmse = probe.nrmse.unwrap();
+        println!(
+            "dx = 0.02, 3 s: {name} nRMSE {:.4} over t sqrt(g/d) {:.2}-{:.2}",
+            nrmse.value, nrmse.window.0, nrmse.window.1
+        );
+        assert!(probe.note.is_none(), "{name}: {:?}", probe.note);
+        assert!(
+            nrmse.window.1 > 7.0,
+            "{name} compared up to {}",
+            nrmse.window.1
+        );
+        assert!(
+            nrmse.value < bound,
+            "{name} nRMSE {} (bound {bound})",
+            nrmse.value
+        );
+    }
+    let _ = fs::remove_dir_all(&dir);
+}

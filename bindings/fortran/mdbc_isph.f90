@@ -108,6 +108,7 @@ module mdbc_isph
     integer(c_int32_t) :: shift_velocity_correction
     real(c_double) :: edge_velocity_fill
     integer(c_int32_t) :: log_law_wall_shear
+    integer(c_int32_t) :: free_surface_connected
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -163,6 +163,10 @@ pub struct MdbcParams {
     /// The log law's wall shear stress on the first layer of fluid at no-slip walls (0/1; see
     /// the Rust `Parameters::log_law_wall_shear`). Default 0: the laminar viscous stress alone.
     pub log_law_wall_shear: i32,
+    /// Keep on the free surface only flagged particles linked by flagged neighbours to one whose
+    /// divergence of position is below the threshold (0/1; see the Rust
+    /// `Parameters::free_surface_connected`). Default 0: the scan's flags as they are.
+    pub free_surface_connected: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -243,6 +247,7 @@ impl From<&Parameters> for MdbcParams {
             shift_velocity_correction: p.shift_velocity_correction.into(),
             edge_velocity_fill: p.edge_velocity_fill,
             log_law_wall_shear: p.log_law_wall_shear.into(),
+            free_surface_connected: p.free_surface_connected.into(),
         }
     }
 }
@@ -344,6 +349,10 @@ impl MdbcParams {
             )?,
             edge_velocity_fill: self.edge_velocity_fill,
             log_law_wall_shear: flag(self.log_law_wall_shear, "params.log_law_wall_shear")?,
+            free_surface_connected: flag(
+                self.free_surface_connected,
+                "params.free_surface_connected",
+            )?,
             ..Parameters::default()
         };
         p.validate()
