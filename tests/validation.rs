@@ -152,6 +152,28 @@ fn interpolation_is_exact_at_samples_and_linear_between() {
 }
 
 #[test]
+fn integrals_are_exact_for_piecewise_linear_series() {
+    // The series of the test above, a jump from -1 to 5 at t = 3; trapezoids by hand:
+    // [0.25, 1]: (1.5 + 3) / 2 * 0.75; [1, 3]: (3 - 1) / 2 * 2; [3, 3.5]: (5 + 6) / 2 * 0.5.
+    let s = Series {
+        t: vec![0.0, 1.0, 3.0, 3.0, 4.0],
+        v: vec![1.0, 3.0, -1.0, 5.0, 7.0],
+    };
+    assert_eq!(s.integral(0.25, 3.5), Some(1.6875 + 2.0 + 2.75));
+    assert_eq!(s.integral(0.0, 3.0), Some(2.0 + 2.0));
+    assert_eq!(s.integral(3.0, 4.0), Some(6.0));
+    assert_eq!(s.integral(2.0, 2.0), Some(0.0));
+    assert_eq!(s.integral(-1.0, 1.0), None);
+    assert_eq!(s.integral(1.0, 4.5), None);
+    assert_eq!(s.integral(2.0, 1.0), None);
+    let wet = Series {
+        t: vec![0.0, 1.0, 2.0],
+        v: vec![0.0, f64::NAN, 0.0],
+    };
+    assert_eq!(wet.integral(0.0, 2.0), None);
+}
+
+#[test]
 fn nrmse_of_the_measurement_against_itself_is_zero() {
     let e = Experiment::shipped().unwrap();
     for p in e.pressure.iter().chain(&e.water_level) {
@@ -702,6 +724,27 @@ fn the_sensor_2_peak_check_passes_and_fails_where_it_should() {
             "{t} {p}"
         );
         assert_eq!((c.time_ok, c.value_ok), (time_ok, value_ok), "case {k}");
+        // The impulses over t sqrt(g/d) 2.4-2.8: the band's bumps (e-folding half width 0.05)
+        // lie inside to 4 widths, where erf(4) = 1 - 1.5e-8, so each integrates to its height
+        // times 0.05 sqrt(pi), the upper one plus its offset 0.05 over the window's 0.4. The
+        // simulated pulse (half width 0.03) lies inside to 5 widths in the cases peaking at
+        // 2.65 and 2.58, to 1.67 (erf = 0.982) at 2.75 and 2.45, so there it loses about 1 %
+        // of its area. The trapezoidal rule on samples 1/26 and 1/50 of a width apart is
+        // exact to far better than the 1e-4 asked here.
+        let area = |height: f64, width: f64| height * width * std::f64::consts::PI.sqrt();
+        assert!((c.band_impulse - area(1.9, 0.05)).abs() < 1e-4 * area(1.9, 0.05));
+        assert!((c.band_impulse_lower - area(1.7, 0.05)).abs() < 1e-4);
+        assert!((c.band_impulse_upper - area(2.1, 0.05) - 0.05 * 0.4).abs() < 1e-4);
+        let j = c.simulated_impulse.unwrap();
+        if k % 2 == 0 {
+            assert!(
+                (j - area(p_peak, 0.03)).abs() < 1e-4 * area(p_peak, 0.03),
+                "{k} {j}"
+            );
+        } else {
+            let inside = 0.5 * (1.0 + 0.981_578);
+            assert!((j / area(p_peak, 0.03) - inside).abs() < 1e-4, "{k} {j}");
+        }
         let report = fs::read_to_string(&summary.report).unwrap();
         let verdict = if time_ok && value_ok {
             "**Passed**"
@@ -729,6 +772,7 @@ fn the_sensor_2_peak_check_passes_and_fails_where_it_should() {
     .unwrap();
     let c = summary.peak.unwrap();
     assert!(c.simulated.is_none() && !c.passed());
+    assert!(c.simulated_impulse.is_none());
     let _ = fs::remove_dir_all(&dir);
 }
 

@@ -1,6 +1,6 @@
 //! The comparison of a run's probes with the experiment: nRMSE per probe next to the paper's
-//! values, the sensor-2 impact peak against the percentile band, the pressure noise, plots and
-//! `report.md`.
+//! values, the sensor-2 impact peak against the percentile band and its impulse beside the
+//! band's, the pressure noise, plots and `report.md`.
 
 use super::lobovsky::{read_band, shipped_data_dir, Band, Experiment, Series, COLUMN_WIDTH};
 use super::lobovsky::{ARRIVAL_LEVEL, ARRIVAL_PRESSURE, TANK_LENGTH};
@@ -44,6 +44,11 @@ pub const PEAK_TIME_TOLERANCE: Real = 0.1;
 /// Half width, in `t sqrt(g/d)`, of the window around the band's peak searched for the
 /// simulated sensor-2 peak.
 pub const PEAK_SEARCH: Real = 0.5;
+
+/// Half width, in `t sqrt(g/d)`, of the window around the band's peak over which the sensor-2
+/// pressure impulse is integrated: twice [`PEAK_TIME_TOLERANCE`], so that a pulse peaking
+/// anywhere within the tolerance, with its rise and fall, lies inside.
+pub const IMPULSE_HALF_WIDTH: Real = 0.2;
 
 /// A run's probe log as the `mdbc-isph` command writes it: a header `t,<name>,...` and one row
 /// per sample in SI units, `nan` for a dry probe.
@@ -229,6 +234,20 @@ pub struct PeakCheck {
     pub time_ok: bool,
     /// Whether the simulated peak lies between `band_lower` and `band_upper`.
     pub value_ok: bool,
+    /// The impulse of the band's median, `integral p / (rho g d) d(t sqrt(g/d))` over
+    /// [`IMPULSE_HALF_WIDTH`] either side of `band_time`. An incompressible model resolves
+    /// the impact's impulse, not its peak: in pressure-impulse theory the impulse follows from
+    /// the change of velocity at the wall, the peak from how short the change is, which in a
+    /// model with time steps is set by the step. And the pointwise median of pulses that vary
+    /// in time is lower than their peaks but keeps about their area.
+    pub band_impulse: Real,
+    /// The same integral of the 2.5th and 97.5th percentiles. They are pointwise in time, so
+    /// this is no percentile of the repetitions' impulses, only a scale of their spread.
+    pub band_impulse_lower: Real,
+    /// See `band_impulse_lower`.
+    pub band_impulse_upper: Real,
+    /// The same integral of the simulated P2 (dry read as 0), if the run covers the window.
+    pub simulated_impulse: Option<Real>,
 }
 
 impl PeakCheck {
@@ -346,7 +365,8 @@ pub fn write_report(
 ///   ([`Experiment::front_arrivals`]), normalised by the front's travel from the column's face
 ///   to the far wall, and the arrival at the far wall as the time P1 rises in both
 ///   ([`Experiment::wall_arrival`], [`Summary::wall_arrival`]);
-/// - P2's peak against the band, when `options.band_file` is given;
+/// - P2's peak against the band, and its impulse beside the band's ([`PeakCheck`]), when
+///   `options.band_file` is given;
 /// - the pressure noise of P1..P4 ([`noise_rms`]).
 ///
 /// Writes `front.png`, `H1.png`..`H4.png`, `P1.png`..`P4.png` and `report.md` into `out_dir`
@@ -622,6 +642,7 @@ pub fn write_report_with(
 
 /// The sensor-2 peak check of `simulated` (P2, non-dimensional) against `band`.
 fn peak_check(band: &Band, simulated: Option<&Series>) -> PeakCheck {
+    let simulated_p2 = simulated;
     let median = band.median_series();
     let (band_time, band_median) = median
         .max_in(Real::NEG_INFINITY, Real::INFINITY)
@@ -641,6 +662,19 @@ fn peak_check(band: &Band, simulated: Option<&Series>) -> PeakCheck {
                 .is_some_and(|(_, end)| end >= band_time + PEAK_TIME_TOLERANCE)
         })
         .and_then(|s| s.max_in(band_time - PEAK_SEARCH, band_time + PEAK_SEARCH));
+    let (a, b) = (
+        band_time - IMPULSE_HALF_WIDTH,
+        band_time + IMPULSE_HALF_WIDTH,
+    );
+    let impulse = |v: &[Real]| {
+        Series {
+            t: band.t.clone(),
+            v: v.to_vec(),
+        }
+        .integral(a, b)
+        .unwrap_or(Real::NAN)
+    };
+    let simulated_impulse = simulated_p2.and_then(|s| s.integral(a, b));
     let (time_ok, value_ok) = match simulated {
         Some((t, p)) => (
             (t - band_time).abs() <= PEAK_TIME_TOLERANCE,
@@ -656,6 +690,10 @@ fn peak_check(band: &Band, simulated: Option<&Series>) -> PeakCheck {
         simulated,
         time_ok,
         value_ok,
+        band_impulse: impulse(&band.median),
+        band_impulse_lower: impulse(&band.lower),
+        band_impulse_upper: impulse(&band.upper),
+        simulated_impulse,
     }
 }
 
@@ -834,6 +872,25 @@ fn markdown(s: &Summary, probes_csv: &Path, rows: usize, options: &ReportOptions
                     );
                 }
             }
+            let _ = writeln!(
+                m,
+                "\nImpulse, the integral of p/(rho g d) over t sqrt(g/d) {:.3}–{:.3}: band median \
+                 {:.4} (the 2.5 % and 97.5 % percentiles, pointwise in time, integrate to {:.4} \
+                 and {:.4}); simulated {}. An incompressible model resolves an impact's impulse, \
+                 not its peak (docs/VALIDATION.md).",
+                c.band_time - IMPULSE_HALF_WIDTH,
+                c.band_time + IMPULSE_HALF_WIDTH,
+                c.band_impulse,
+                c.band_impulse_lower,
+                c.band_impulse_upper,
+                c.simulated_impulse.map_or_else(
+                    || "– (the run does not cover the window)".to_string(),
+                    |j| format!(
+                        "{j:.4}, {:+.1} % of the median's",
+                        100.0 * (j / c.band_impulse - 1.0)
+                    )
+                )
+            );
         }
     }
     let _ = writeln!(m, "\n## Pressure noise\n");
