@@ -69,28 +69,10 @@ impl Series {
         Some(t0 + (t1 - t0) * (threshold - v0) / (v1 - v0))
     }
 
-    /// The integral over `[a, b]` of the series taken as linear between its samples (the
-    /// trapezoidal rule, with the values at `a` and `b` interpolated): exact for a piecewise
-    /// linear signal sampled at its corners. `None` if `[a, b]` is not inside the series' span
-    /// or a value in it is not finite (a dry pressure probe is read as 0 before this is asked).
+    /// The integral over `[a, b]` of the series taken as linear between its samples
+    /// ([`super::nrmse::integral`]).
     pub fn integral(&self, a: Real, b: Real) -> Option<Real> {
-        let at = |x| super::nrmse::interpolate(&self.t, &self.v, x);
-        let (va, vb) = (at(a)?, at(b)?);
-        if !(a <= b) {
-            return None;
-        }
-        let (mut t0, mut v0, mut sum) = (a, va, 0.0);
-        for (&t, &v) in self.t.iter().zip(&self.v) {
-            // A repeated time is a jump: the sample at `a` is the later one (`interpolate`'s
-            // value), every sample up to `b` is integrated, so the segment ending at `b` ends at
-            // the value before a jump there.
-            if t > a && t <= b {
-                sum += 0.5 * (v0 + v) * (t - t0);
-                (t0, v0) = (t, v);
-            }
-        }
-        sum += 0.5 * (v0 + vb) * (b - t0);
-        sum.is_finite().then_some(sum)
+        super::nrmse::integral(&self.t, &self.v, a, b)
     }
 
     /// The mean of the finite values with `a <= t <= b`, if any.

@@ -22,6 +22,29 @@ pub fn interpolate(t: &[Real], v: &[Real], at: Real) -> Option<Real> {
     Some(v[i - 1] + (v[i] - v[i - 1]) * (at - t0) / (t1 - t0))
 }
 
+/// The integral over `[a, b]` of the series `(t, v)` taken as linear between its samples (the
+/// trapezoidal rule, with the values at `a` and `b` from [`interpolate`]): exact for a piecewise
+/// linear signal sampled at its corners. `None` if `[a, b]` is not inside the series' span or a
+/// value in it is not finite (a dry pressure probe is read as 0 before this is asked).
+pub fn integral(t: &[Real], v: &[Real], a: Real, b: Real) -> Option<Real> {
+    let (va, vb) = (interpolate(t, v, a)?, interpolate(t, v, b)?);
+    if !(a <= b) {
+        return None;
+    }
+    let (mut t0, mut v0, mut sum) = (a, va, 0.0);
+    for (&ti, &vi) in t.iter().zip(v) {
+        // A repeated time is a jump: the sample at `a` is the later one (`interpolate`'s
+        // value), every sample up to `b` is integrated, so the segment ending at `b` ends at
+        // the value before a jump there.
+        if ti > a && ti <= b {
+            sum += 0.5 * (v0 + vi) * (ti - t0);
+            (t0, v0) = (ti, vi);
+        }
+    }
+    sum += 0.5 * (v0 + vb) * (b - t0);
+    sum.is_finite().then_some(sum)
+}
+
 /// A normalised RMSE and what it was computed from.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Nrmse {

@@ -5,7 +5,7 @@
 use super::lobovsky::{read_band, shipped_data_dir, Band, Experiment, Series, COLUMN_WIDTH};
 use super::lobovsky::{ARRIVAL_LEVEL, ARRIVAL_PRESSURE, TANK_LENGTH};
 use super::lobovsky::{SECONDARY_AVERAGE, SECONDARY_RISE, SECONDARY_RISE_TIME};
-use super::nrmse::{noise_rms, nrmse, nrmse_points, Nrmse};
+use super::nrmse::{integral, noise_rms, nrmse, nrmse_points, Nrmse};
 use super::plot::{draw_png, Area, Chart, Curve, Style};
 use super::{pressure_scale, time_scale, ValidationError, D};
 use crate::math::Real;
@@ -642,7 +642,6 @@ pub fn write_report_with(
 
 /// The sensor-2 peak check of `simulated` (P2, non-dimensional) against `band`.
 fn peak_check(band: &Band, simulated: Option<&Series>) -> PeakCheck {
-    let simulated_p2 = simulated;
     let median = band.median_series();
     let (band_time, band_median) = median
         .max_in(Real::NEG_INFINITY, Real::INFINITY)
@@ -656,25 +655,18 @@ fn peak_check(band: &Band, simulated: Option<&Series>) -> PeakCheck {
             .fold(Real::NEG_INFINITY, Real::max)
     };
     let (band_lower, band_upper) = (near(&band.lower), near(&band.upper));
+    let (a, b) = (
+        band_time - IMPULSE_HALF_WIDTH,
+        band_time + IMPULSE_HALF_WIDTH,
+    );
+    let impulse = |v: &[Real]| integral(&band.t, v, a, b).unwrap_or(Real::NAN);
+    let simulated_impulse = simulated.and_then(|s| s.integral(a, b));
     let simulated = simulated
         .filter(|s| {
             s.span()
                 .is_some_and(|(_, end)| end >= band_time + PEAK_TIME_TOLERANCE)
         })
         .and_then(|s| s.max_in(band_time - PEAK_SEARCH, band_time + PEAK_SEARCH));
-    let (a, b) = (
-        band_time - IMPULSE_HALF_WIDTH,
-        band_time + IMPULSE_HALF_WIDTH,
-    );
-    let impulse = |v: &[Real]| {
-        Series {
-            t: band.t.clone(),
-            v: v.to_vec(),
-        }
-        .integral(a, b)
-        .unwrap_or(Real::NAN)
-    };
-    let simulated_impulse = simulated_p2.and_then(|s| s.integral(a, b));
     let (time_ok, value_ok) = match simulated {
         Some((t, p)) => (
             (t - band_time).abs() <= PEAK_TIME_TOLERANCE,
