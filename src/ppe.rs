@@ -185,14 +185,25 @@ impl PpeSystem {
     /// `p = 0`: their rows and columns removed, every other row's entries and right-hand side as
     /// they were, the rows left in their order. This is the system [`assemble`] builds with those
     /// particles on the free surface, bit for bit (a Dirichlet particle's pressure is zero, so
-    /// its column adds nothing to the right-hand side, and no other coefficient depends on it),
-    /// at the cost of two parallel passes over the matrix. Flags of particles without a row are
-    /// ignored.
-    pub fn pin_to_zero(&self, pinned: &[bool]) -> PpeSystem {
-        let mut row_of = self.row_of.clone();
-        let mut new_row = vec![NO_ROW; self.particle_of.len()];
-        let mut particle_of = Vec::with_capacity(self.particle_of.len());
-        for (r, &pi) in self.particle_of.iter().enumerate() {
+    /// its column adds nothing to the right-hand side, and no other coefficient depends on it).
+    /// The system's arrays are compacted in place (a kept row's entries move only towards the
+    /// front), so no second matrix is allocated or held: one parallel pass counts the kept
+    /// entries of each row, a second moves them, chunk by chunk of rows, to the front of the
+    /// chunk's old span, and the chunks are then moved together. Flags of particles without a
+    /// row are ignored.
+    pub fn pin_to_zero(self, pinned: &[bool]) -> PpeSystem {
+        let PpeSystem {
+            matrix,
+            rhs,
+            mut row_of,
+            particle_of: old_particle_of,
+        } = self;
+        let n_old = old_particle_of.len();
+        let mut new_row = vec![NO_ROW; n_old];
+        let mut particle_of = Vec::with_capacity(n_old);
+        // Old row of every kept row, in order.
+        let mut kept = Vec::with_capacity(n_old);
+        for (r, &pi) in old_particle_of.iter().enumerate() {
             let p = pi as usize;
             if pinned.get(p).copied().unwrap_or(false) {
                 row_of[p] = NO_ROW;
@@ -200,57 +211,76 @@ impl PpeSystem {
                 new_row[r] = particle_of.len() as u32;
                 row_of[p] = new_row[r];
                 particle_of.push(pi);
+                kept.push(r);
             }
         }
+        drop(old_particle_of);
         let nu = particle_of.len();
-        let ip = self.matrix.proper_indptr();
-        let (ix, v) = (self.matrix.indices(), self.matrix.data());
-        let kept: Vec<usize> = particle_of
-            .iter()
-            .map(|&pi| self.row_of[pi as usize] as usize)
-            .collect();
-        // Two parallel passes over the kept rows: the kept entries of each, then (at their
-        // offsets) the entries themselves.
-        let kept_in_row = |r: usize| {
-            (ip[r]..ip[r + 1]).filter_map(|p| {
-                let c = new_row[ix[p] as usize];
-                (c != NO_ROW).then_some((c, v[p]))
-            })
-        };
+        let (ip, mut indices, mut data) = matrix.into_raw_storage();
+        let is_kept = |p: usize| new_row[indices[p] as usize] != NO_ROW;
         let counts: Vec<usize> = kept
             .par_iter()
             .with_min_len(ROW_CHUNK)
-            .map(|&r| kept_in_row(r).count())
+            .map(|&r| (ip[r]..ip[r + 1]).filter(|&p| is_kept(p)).count())
             .collect();
         let mut indptr = Vec::with_capacity(nu + 1);
         indptr.push(0usize);
         for c in &counts {
             indptr.push(indptr[indptr.len() - 1] + c);
         }
-        let nnz = indptr[nu];
-        let mut indices = vec![0u32; nnz];
-        let mut data = vec![0.0; nnz];
-        let mut parts = Vec::with_capacity(nu.div_ceil(ROW_CHUNK));
-        let (mut ind_rest, mut dat_rest) = (&mut indices[..], &mut data[..]);
-        for first in (0..nu).step_by(ROW_CHUNK) {
-            let last = (first + ROW_CHUNK).min(nu);
-            let len = indptr[last] - indptr[first];
-            let (ind, i_tail) = std::mem::take(&mut ind_rest).split_at_mut(len);
-            let (dat, d_tail) = std::mem::take(&mut dat_rest).split_at_mut(len);
-            (ind_rest, dat_rest) = (i_tail, d_tail);
-            parts.push((first..last, ind, dat));
-        }
-        parts.into_par_iter().for_each(|(rows, ind, dat)| {
-            let mut at = 0;
-            for &r in &kept[rows] {
-                for (c, x) in kept_in_row(r) {
-                    ind[at] = c;
-                    dat[at] = x;
-                    at += 1;
-                }
+        drop(counts);
+        // The chunks of kept rows and their old spans: from the first kept row's start to the
+        // start of the next chunk's first kept row (the entries of the dropped rows between are
+        // overwritten or left behind), disjoint and in order.
+        let chunks: Vec<(usize, usize)> = (0..nu)
+            .step_by(ROW_CHUNK)
+            .map(|first| (first, (first + ROW_CHUNK).min(nu)))
+            .collect();
+        let span_end = |last: usize| {
+            if last < nu {
+                ip[kept[last]]
+            } else {
+                ip[ip.len() - 1]
             }
-        });
-        let rhs = kept.iter().map(|&r| self.rhs[r]).collect();
+        };
+        {
+            let mut parts = Vec::with_capacity(chunks.len());
+            let (mut ind_rest, mut dat_rest) = (&mut indices[..], &mut data[..]);
+            let mut at = 0;
+            for &(first, last) in &chunks {
+                let (start, end) = (ip[kept[first]], span_end(last));
+                let (_, i_tail) = std::mem::take(&mut ind_rest).split_at_mut(start - at);
+                let (_, d_tail) = std::mem::take(&mut dat_rest).split_at_mut(start - at);
+                let (ind, i_tail) = i_tail.split_at_mut(end - start);
+                let (dat, d_tail) = d_tail.split_at_mut(end - start);
+                (ind_rest, dat_rest, at) = (i_tail, d_tail, end);
+                parts.push((first..last, start, ind, dat));
+            }
+            let new_row = &new_row;
+            parts.into_par_iter().for_each(|(rows, start, ind, dat)| {
+                let mut w = 0;
+                for &r in &kept[rows] {
+                    for p in ip[r] - start..ip[r + 1] - start {
+                        let c = new_row[ind[p] as usize];
+                        if c != NO_ROW {
+                            // w <= p: the rows before this one kept at most their entries.
+                            ind[w] = c;
+                            dat[w] = dat[p];
+                            w += 1;
+                        }
+                    }
+                }
+            });
+        }
+        for &(first, last) in &chunks {
+            let (from, len) = (ip[kept[first]], indptr[last] - indptr[first]);
+            indices.copy_within(from..from + len, indptr[first]);
+            data.copy_within(from..from + len, indptr[first]);
+        }
+        let nnz = indptr[nu];
+        indices.truncate(nnz);
+        data.truncate(nnz);
+        let rhs = kept.iter().map(|&r| rhs[r]).collect();
         // The kept columns are renumbered in their order, so every row stays sorted and within
         // the new size; `csr_checked` checks it.
         let matrix = csr_checked(nu, indptr, indices, data)
@@ -406,10 +436,6 @@ mod tests {
     use crate::kernel::{Kernel, WendlandC2};
     use crate::neighbours::CellGrid;
 
-    /// Pinning particles of a system to `p = 0` gives, bit for bit, the system assembled with
-    /// them on the free surface: fluid rows (their neighbours' columns dropped), dummy rows
-    /// (their mirror weights' columns dropped, the dummy's own two entries summed either way)
-    /// and the numbering of the unknowns.
     #[test]
     fn checked_matrices_refuse_what_try_new_refuses() {
         // 3 x 3 with rows [0, 1], [2], [] and more rows than one parallel chunk.
@@ -442,9 +468,14 @@ mod tests {
         assert!(csr_checked(n, diag(n), late, vec![1.0; n]).is_err());
     }
 
+    /// Pinning particles of a system to `p = 0` gives, bit for bit, the system assembled with
+    /// them on the free surface: fluid rows (their neighbours' columns dropped), dummy rows
+    /// (their mirror weights' columns dropped, the dummy's own two entries summed either way)
+    /// and the numbering of the unknowns.
+    /// The system has rows enough for several of the in-place compaction's chunks.
     #[test]
     fn pinning_equals_assembling_with_those_particles_on_the_surface() {
-        let dx = 0.02;
+        let dx = 0.01;
         let geometry = presets::still_tank(0.4, 0.3, 0.4);
         let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
         let nf = g.fluid.len();
@@ -509,6 +540,8 @@ mod tests {
         let surface_one = surface.iter().position(|&s| s).expect("a surface");
         pinned[surface_one] = true;
         assert!(n_pinned > 20, "{n_pinned} pinned");
+        let first_rows = first.particle_of.len();
+        assert!(first_rows > 3 * ROW_CHUNK, "{first_rows} rows");
         let pinned_sys = first.pin_to_zero(&pinned);
         let mut flags = surface.clone();
         for i in 0..nf {
@@ -517,10 +550,7 @@ mod tests {
         let direct = build(&flags);
         assert_eq!(pinned_sys.particle_of, direct.particle_of);
         assert_eq!(pinned_sys.row_of, direct.row_of);
-        assert_eq!(
-            pinned_sys.particle_of.len(),
-            first.particle_of.len() - n_pinned
-        );
+        assert_eq!(pinned_sys.particle_of.len(), first_rows - n_pinned);
         assert_eq!(
             pinned_sys.matrix.indptr().raw_storage(),
             direct.matrix.indptr().raw_storage()
