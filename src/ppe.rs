@@ -60,6 +60,17 @@ pub struct DummyRowInputs<'a> {
     pub edge_velocity: &'a [Vector],
 }
 
+/// The column and value arrays of an earlier system ([`PpeSystem::into_storage`]), for
+/// [`assemble_into`] to write the next one into: a step's matrix is about as large as the last
+/// one's, and writing into arrays the process already holds spares it the page faults of fresh
+/// ones (a large array is a mapping of its own, `crate::memory`; at dx = 5 mm on the dam break
+/// they were a quarter of the assembly).
+#[derive(Clone, Debug, Default)]
+pub struct PpeStorage {
+    indices: Vec<u32>,
+    data: Vec<Real>,
+}
+
 /// Builds the PPE for one step of length `dt` with density `rho`.
 pub fn assemble(
     n_fluid: usize,
@@ -67,6 +78,19 @@ pub fn assemble(
     dummy: &DummyRowInputs,
     rho: Real,
     dt: Real,
+) -> Result<PpeSystem, String> {
+    assemble_into(n_fluid, fluid, dummy, rho, dt, PpeStorage::default())
+}
+
+/// [`assemble`] into the arrays of `storage`, grown where they are too short; the result is
+/// the same whatever they held.
+pub fn assemble_into(
+    n_fluid: usize,
+    fluid: &FluidRowInputs,
+    dummy: &DummyRowInputs,
+    rho: Real,
+    dt: Real,
+    storage: PpeStorage,
 ) -> Result<PpeSystem, String> {
     let n_dummy = dummy.boundary.len();
     let n = n_fluid + n_dummy;
@@ -100,8 +124,13 @@ pub fn assemble(
         bound.push(bound.last().copied().unwrap_or(0) + pairs + 1);
     }
     let capacity = bound[nu];
-    let mut indices = vec![0u32; capacity];
-    let mut data = vec![0.0; capacity];
+    let PpeStorage {
+        mut indices,
+        mut data,
+    } = storage;
+    // Exactly what is needed when the arrays grow (not the doubling of an amortised growth).
+    refill(&mut indices, capacity, 0);
+    refill(&mut data, capacity, 0.0);
     let mut rhs = vec![0.0; nu];
     let mut lengths = vec![0usize; nu];
     let mut parts = Vec::with_capacity(nu.div_ceil(ROW_CHUNK));
@@ -180,7 +209,20 @@ pub fn assemble(
     })
 }
 
+/// Sets `v` to `len` copies of `value`, growing its capacity to exactly `len` when it is short.
+fn refill<T: Copy>(v: &mut Vec<T>, len: usize, value: T) {
+    v.clear();
+    v.reserve_exact(len);
+    v.resize(len, value);
+}
+
 impl PpeSystem {
+    /// The system's column and value arrays, for the next [`assemble_into`].
+    pub fn into_storage(self) -> PpeStorage {
+        let (_, indices, data) = self.matrix.into_raw_storage();
+        PpeStorage { indices, data }
+    }
+
     /// The same system with the particles flagged in `pinned` (indexed by particle) held at
     /// `p = 0`: their rows and columns removed, every other row's entries and right-hand side as
     /// they were, the rows left in their order. This is the system [`assemble`] builds with those
@@ -502,8 +544,8 @@ mod tests {
             .collect();
         let top = pos[..nf].iter().map(|r| r.y).fold(f64::MIN, f64::max);
         let surface: Vec<bool> = pos[..nf].iter().map(|r| r.y > top - 0.6 * dx).collect();
-        let build = |free_surface: &[bool]| {
-            assemble(
+        let build_into = |free_surface: &[bool], storage: PpeStorage| {
+            assemble_into(
                 nf,
                 &FluidRowInputs {
                     pairs: &pairs,
@@ -523,9 +565,11 @@ mod tests {
                 },
                 1000.0,
                 1e-3,
+                storage,
             )
             .expect("finite")
         };
+        let build = |free_surface: &[bool]| build_into(free_surface, PpeStorage::default());
         let first = build(&surface);
         // Every seventh interior fluid particle, including some next to the walls, and one
         // surface particle (it has no row: its flag is ignored).
@@ -570,5 +614,25 @@ mod tests {
         assert_eq!(twice.particle_of, direct.particle_of);
         assert_eq!(bits(twice.matrix.data()), bits(direct.matrix.data()));
         assert_eq!(twice.matrix.indices(), direct.matrix.indices());
+        // Assembled into the arrays of another system (larger: fewer particles on the surface),
+        // which are longer and hold other entries: the same system, in those arrays.
+        let larger = build(&surface);
+        let room = larger.matrix.data().len();
+        let reused = build_into(&flags, larger.into_storage());
+        assert!(reused.matrix.data().len() < room);
+        assert_eq!(reused.particle_of, direct.particle_of);
+        assert_eq!(
+            reused.matrix.indptr().raw_storage(),
+            direct.matrix.indptr().raw_storage()
+        );
+        assert_eq!(reused.matrix.indices(), direct.matrix.indices());
+        assert_eq!(bits(reused.matrix.data()), bits(direct.matrix.data()));
+        assert_eq!(bits(&reused.rhs), bits(&direct.rhs));
+        // And into the arrays of a smaller one, which grow.
+        let smaller = build(&flags).into_storage();
+        let grown = build_into(&surface, smaller);
+        let fresh = build(&surface);
+        assert_eq!(grown.matrix.indices(), fresh.matrix.indices());
+        assert_eq!(bits(grown.matrix.data()), bits(fresh.matrix.data()));
     }
 }

@@ -200,6 +200,9 @@ pub struct Solver {
     /// what it keeps between solves (a kept AMG hierarchy), as a solver restored from that state
     /// has nothing kept, so that both continue with the very same solves.
     state_taken: std::sync::atomic::AtomicBool,
+    /// The arrays of the last step's PPE matrix, which the next assembly writes into
+    /// (`ppe::assemble_into`); scratch, not state.
+    ppe_storage: ppe::PpeStorage,
 }
 
 /// Most extra PPE solves per step that turn particles of negative pressure into Dirichlet
@@ -351,6 +354,7 @@ impl Solver {
             stage_times: StageTimes::default(),
             edge_dummy_sum,
             state_taken: false.into(),
+            ppe_storage: ppe::PpeStorage::default(),
         };
         let mut boundary = solver.boundary.clone();
         let snap = solver.snapshot(&solver.particles, &mut boundary, &mut StageTimes::default());
@@ -1087,7 +1091,7 @@ impl Solver {
             std::mem::take(&mut snap.kernel_sum),
             std::mem::take(&mut snap.wall_distance),
         ));
-        let first = ppe::assemble(
+        let first = ppe::assemble_into(
             nf,
             &ppe::FluidRowInputs {
                 pairs,
@@ -1107,6 +1111,7 @@ impl Solver {
             },
             prm.rho,
             dt,
+            std::mem::take(&mut self.ppe_storage),
         )
         .map_err(|reason| StepError::Assembly { time, reason })?;
         // What only the assembly read goes before the solve: the mirror lists and weights, the
@@ -1171,7 +1176,8 @@ impl Solver {
                 && system.row_of.iter().filter(|&&r| r != NO_ROW).count() == x.len()
         );
         let ppe_unknowns = x.len();
-        drop((system, x));
+        drop(x);
+        self.ppe_storage = system.into_storage();
         times.assembly += lap.split();
         // The new state, made after the solve: the particles as they were, with the pressure,
         // free surface and turbulence fields the step has found (the stages below move the
