@@ -693,10 +693,9 @@ impl Amg {
         // are never held at once (each as large as the matrix). On an error `setup_keyed`
         // forgets the whole hierarchy anyway.
         self.levels[0] = Level::default();
-        let (inv, _) = inverse_diagonal(a, 0)?;
         // `D^-1 A` of the new system has unit diagonal like the old: its own inverse diagonal
         // is 1 up to rounding, and the kept spectral radius damps the smoother.
-        let (inv_diag, _) = inverse_diagonal(&Scaled { a, scale: &inv }, 0)?;
+        let (inv, inv_diag) = finest_inverse_diagonals(a)?;
         let omega = 4.0 / (3.0 * frozen.rho);
         let p_rows: Vec<u32> = keys.iter().map(|&k| known(k).unwrap_or(FREE)).collect();
         let kept = &frozen.p;
@@ -1029,18 +1028,7 @@ fn inverse_diagonal<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), Sol
             }
             abs_sum += v.abs();
         }
-        let di = 1.0 / d;
-        if !found || d == 0.0 || !d.is_finite() || !di.is_finite() {
-            return Err(SolveError::Preconditioner(format!(
-                "AMG: diagonal entry of row {i} on level {depth} is {}",
-                if found {
-                    format!("{d:e}")
-                } else {
-                    "missing".to_string()
-                }
-            )));
-        }
-        Ok((di, abs_sum / d.abs()))
+        Ok((checked_inverse(i, depth, found, d)?, abs_sum / d.abs()))
     };
     // Rows in parallel; a bad row leaves `None`, and the first is asked again for its error.
     let mut rows: Vec<Option<(f64, f64)>> = vec![None; n];
@@ -1062,6 +1050,76 @@ fn inverse_diagonal<M: Rows>(a: &M, depth: usize) -> Result<(Vec<f64>, f64), Sol
         bound = 1.0;
     }
     Ok((inv, bound))
+}
+
+/// `1 / d` for the diagonal `d` of row `i` on level `depth` (`found`: whether the row has one),
+/// or the error that names the row.
+#[inline(always)]
+fn checked_inverse(i: usize, depth: usize, found: bool, d: f64) -> Result<f64, SolveError> {
+    let di = 1.0 / d;
+    if !found || d == 0.0 || !d.is_finite() || !di.is_finite() {
+        return Err(bad_diagonal(i, depth, found.then_some(d)));
+    }
+    Ok(di)
+}
+
+/// The error of a row whose diagonal entry is `d` (`None`: missing).
+#[cold]
+#[inline(never)]
+fn bad_diagonal(i: usize, depth: usize, d: Option<f64>) -> SolveError {
+    SolveError::Preconditioner(format!(
+        "AMG: diagonal entry of row {i} on level {depth} is {}",
+        match d {
+            Some(d) => format!("{d:e}"),
+            None => "missing".to_string(),
+        }
+    ))
+}
+
+/// The inverse diagonal of the caller's `a` (the row scale) and that of `D^-1 A` read through
+/// it, in one pass over the rows: bit for bit the first members of [`inverse_diagonal`] of `a`
+/// and of [`Scaled`] with that row scale, without the Gershgorin bounds, which a kept hierarchy
+/// does not use. An error names the first bad row (of either).
+fn finest_inverse_diagonals(a: &CsrRef<'_>) -> Result<(Vec<f64>, Vec<f64>), SolveError> {
+    let row = |i: usize| -> Result<(f64, f64), SolveError> {
+        let (cols, vals) = a.row(i);
+        let (mut d, mut count, mut at) = (0.0, 0usize, 0usize);
+        for (k, &c) in cols.iter().enumerate() {
+            if c as usize == i {
+                d += vals[k];
+                count += 1;
+                at = k;
+            }
+        }
+        let inv = checked_inverse(i, 0, count > 0, d)?;
+        // `0.0 + v * inv` is `v * inv`: a row with one diagonal entry (every row of a `sprs`
+        // matrix) needs no second pass.
+        let ds = if count == 1 {
+            vals[at] * inv
+        } else {
+            let mut ds = 0.0;
+            for (&c, &v) in cols.iter().zip(vals) {
+                if c as usize == i {
+                    ds += v * inv;
+                }
+            }
+            ds
+        };
+        Ok((inv, checked_inverse(i, 0, count > 0, ds)?))
+    };
+    let mut rows = vec![[f64::NAN; 2]; a.nrows];
+    par_rows(&mut rows, |o, c| {
+        for (k, r) in c.iter_mut().enumerate() {
+            if let Ok((inv, inv_scaled)) = row(o + k) {
+                *r = [inv, inv_scaled];
+            }
+        }
+    });
+    // A good row's inverses are finite: a NaN marks a bad one, asked again for its error.
+    if let Some(i) = rows.iter().position(|r| r[0].is_nan()) {
+        return Err(row(i).expect_err("the row failed before"));
+    }
+    Ok(rows.into_iter().map(|[a, b]| (a, b)).unzip())
 }
 
 /// Estimate of the spectral radius of `D^-1 A` by power iteration, at most `bound`.
@@ -1311,5 +1369,58 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&fused.values), bits(&reference.values));
         }
+    }
+
+    /// The one-pass inverse diagonals of a kept hierarchy's finest level against the two calls
+    /// of `inverse_diagonal` they replace, bit for bit (rows of diagonals far from 1, with a
+    /// row's diagonal stored in two entries), and the error of a zero diagonal.
+    #[test]
+    fn finest_inverse_diagonals_are_the_two_passes() {
+        let m = 70;
+        let n = m * m;
+        let mut a = grid(m, &(0..n).collect::<Vec<_>>());
+        for i in 0..n {
+            let (s, e) = (a.indptr[i], a.indptr[i + 1]);
+            for v in &mut a.values[s..e] {
+                *v *= 1e-3 * (1.0 + (i % 17) as f64);
+            }
+        }
+        // Row 5's first entry made a second diagonal entry (columns need not be sorted here).
+        let first = a.indptr[5];
+        a.indices[first] = 5;
+        fn view(a: &Csr) -> CsrRef<'_> {
+            CsrRef {
+                nrows: a.nrows,
+                ncols: a.ncols,
+                indptr: std::borrow::Cow::Borrowed(&a.indptr),
+                indices: &a.indices,
+                data: &a.values,
+            }
+        }
+        let v = view(&a);
+        let (inv, inv_scaled) = finest_inverse_diagonals(&v).unwrap();
+        let (reference, _) = inverse_diagonal(&v, 0).unwrap();
+        let (reference_scaled, _) = inverse_diagonal(
+            &Scaled {
+                a: &v,
+                scale: &reference,
+            },
+            0,
+        )
+        .unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&inv), bits(&reference));
+        assert_eq!(bits(&inv_scaled), bits(&reference_scaled));
+        assert!(inv_scaled.iter().any(|&d| d != 1.0), "all exactly 1");
+        let mut zero = a.clone();
+        for k in zero.indptr[4321]..zero.indptr[4322] {
+            if zero.indices[k] == 4321 {
+                zero.values[k] = 0.0;
+            }
+        }
+        let err = finest_inverse_diagonals(&view(&zero))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("row 4321 on level 0 is 0e0"), "{err}");
     }
 }
