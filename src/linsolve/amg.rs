@@ -176,6 +176,8 @@ trait Rows: Sync {
     fn ncols(&self) -> usize;
     /// Stored entries.
     fn nnz(&self) -> usize;
+    /// Stored entries of row `i`.
+    fn row_len(&self, i: usize) -> usize;
     /// Entries `(column, value)` of row `i`, in storage order.
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_;
     /// Row `i` times `x`, summed in storage order; panics when `x` is shorter than a row of
@@ -192,6 +194,9 @@ impl Rows for Csr {
     }
     fn nnz(&self) -> usize {
         self.values.len()
+    }
+    fn row_len(&self, i: usize) -> usize {
+        self.indptr[i + 1] - self.indptr[i]
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -216,6 +221,9 @@ impl Rows for CsrRef<'_> {
     }
     fn nnz(&self) -> usize {
         self.indices.len()
+    }
+    fn row_len(&self, i: usize) -> usize {
+        self.indptr[i + 1] - self.indptr[i]
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -247,6 +255,9 @@ impl Rows for Scaled<'_, '_> {
     }
     fn nnz(&self) -> usize {
         self.a.indices.len()
+    }
+    fn row_len(&self, i: usize) -> usize {
+        self.a.row_len(i)
     }
     #[inline]
     fn entries(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
@@ -777,12 +788,13 @@ impl Amg {
         let aggregates = if coarsest {
             None
         } else {
-            let (agg, n_agg) = aggregate(a, self.strength_threshold);
+            let strength = Strength::of(a, self.strength_threshold);
+            let (agg, n_agg) = aggregate(a, &strength);
             // Stop when aggregation stalls (isolated unknowns) or produces nothing.
             // (`3 n_agg <= 2 n`: see the module documentation.)
-            (n_agg > 0 && 3 * n_agg <= 2 * n).then_some((agg, n_agg))
+            (n_agg > 0 && 3 * n_agg <= 2 * n).then_some((strength, agg, n_agg))
         };
-        let Some((agg, n_agg)) = aggregates else {
+        let Some((strength, agg, n_agg)) = aggregates else {
             self.coarse = Some(coarse_lu(a, depth)?);
             // The coarsest level is solved by its factors alone: a finest level that is also the
             // coarsest (a small system) is never read through the caller's matrix.
@@ -798,7 +810,8 @@ impl Amg {
             });
             return Ok(None);
         };
-        let p = smoothed_prolongator(a, self.strength_threshold, omega, &agg, n_agg);
+        let p = smoothed_prolongator(a, &strength, omega, &agg, n_agg);
+        drop(strength);
         let r = p.transpose();
         let coarse = galerkin(&r, a, &p);
         self.levels.push(Level {
@@ -1157,17 +1170,15 @@ const POWER_SAFETY: f64 = 1.1;
 
 /// Greedy aggregation of the strength graph (module documentation); returns the aggregate of
 /// every unknown and the number of aggregates.
-fn aggregate<M: Rows>(a: &M, theta: f64) -> (Vec<u32>, usize) {
+fn aggregate<M: Rows>(a: &M, strength: &Strength) -> (Vec<u32>, usize) {
     let n = a.nrows();
-    let diag = abs_diagonal(a);
     // Strong neighbours of every row, in storage order, with the connection's magnitude.
     let mut strong_ptr = Vec::with_capacity(n + 1);
-    let mut strong: Vec<(u32, f64)> = Vec::new();
+    let mut strong: Vec<(u32, f64)> = Vec::with_capacity(strength.count());
     strong_ptr.push(0);
     for i in 0..n {
-        for (c, v) in a.entries(i) {
-            let j = c as usize;
-            if j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt() && v != 0.0 {
+        for ((c, v), &is) in a.entries(i).zip(strength.row(i)) {
+            if is && v != 0.0 {
                 strong.push((c, v.abs()));
             }
         }
@@ -1225,16 +1236,18 @@ fn aggregate<M: Rows>(a: &M, theta: f64) -> (Vec<u32>, usize) {
 /// `P = (I - omega D_F^-1 A_F) P0`, `P0` the piecewise-constant prolongator of `agg` and `A_F`
 /// the filtered matrix: the strong connections of `A` (threshold `theta`), the weak ones added
 /// to the diagonal so that the row sums, and with them the smoothing of the constant, are kept.
-fn smoothed_prolongator<M: Rows>(a: &M, theta: f64, omega: f64, agg: &[u32], n_agg: usize) -> Csr {
-    let diag = abs_diagonal(a);
+fn smoothed_prolongator<M: Rows>(
+    a: &M,
+    strength: &Strength,
+    omega: f64,
+    agg: &[u32],
+    n_agg: usize,
+) -> Csr {
     build_rows(a.nrows(), n_agg, |i, acc| {
-        let is_strong = |c: u32, v: f64| {
-            let j = c as usize;
-            j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt()
-        };
+        let row = || a.entries(i).zip(strength.row(i));
         let mut d = 0.0;
-        for (c, v) in a.entries(i) {
-            if !is_strong(c, v) {
+        for ((_, v), &is) in row() {
+            if !is {
                 d += v;
             }
         }
@@ -1244,24 +1257,89 @@ fn smoothed_prolongator<M: Rows>(a: &M, theta: f64, omega: f64, agg: &[u32], n_a
             0.0
         };
         acc.add(agg[i], 1.0 - s * d);
-        for (c, v) in a.entries(i) {
-            if is_strong(c, v) {
+        for ((c, v), &is) in row() {
+            if is {
                 acc.add(agg[c as usize], -s * v);
             }
         }
     })
 }
 
+/// Which stored entries of a level are strong connections, `j != i` and
+/// `|a_ij| >= theta sqrt(|a_ii a_jj|)`, in storage order: found once for both the aggregation
+/// (which also leaves out zero entries) and the prolongator's filter, rows in parallel blocks.
+struct Strength {
+    /// Position of every row's first entry, and the number of entries at the end.
+    offsets: Vec<usize>,
+    /// Whether each stored entry is strong.
+    strong: Vec<bool>,
+}
+
+impl Strength {
+    fn of<M: Rows>(a: &M, theta: f64) -> Strength {
+        let n = a.nrows();
+        let diag = abs_diagonal(a);
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0);
+        for i in 0..n {
+            offsets.push(offsets[i] + a.row_len(i));
+        }
+        let block = |b: usize, out: &mut Vec<bool>| {
+            let rows = b * CHUNK_ROWS..((b + 1) * CHUNK_ROWS).min(n);
+            out.reserve_exact(offsets[rows.end] - offsets[rows.start]);
+            for i in rows {
+                out.extend(a.entries(i).map(|(c, v)| {
+                    let j = c as usize;
+                    j != i && v.abs() >= theta * (diag[i] * diag[j]).sqrt()
+                }));
+            }
+        };
+        let mut blocks: Vec<Vec<bool>> = vec![Vec::new(); n.div_ceil(CHUNK_ROWS)];
+        if n >= PAR_ROWS {
+            super::team::chunks_mut_init(
+                &mut blocks,
+                1,
+                || (),
+                |_, b, slot| {
+                    block(b, &mut slot[0]);
+                },
+            );
+        } else {
+            for (b, out) in blocks.iter_mut().enumerate() {
+                block(b, out);
+            }
+        }
+        Strength {
+            offsets,
+            strong: blocks.concat(),
+        }
+    }
+
+    /// The flags of row `i`'s entries.
+    fn row(&self, i: usize) -> &[bool] {
+        &self.strong[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// Strong entries.
+    fn count(&self) -> usize {
+        self.strong.iter().filter(|&&s| s).count()
+    }
+}
+
 /// `|a_ii|` of every row (0 for a missing diagonal).
 fn abs_diagonal<M: Rows>(a: &M) -> Vec<f64> {
-    (0..a.nrows())
-        .map(|i| {
-            a.entries(i)
+    let mut d = vec![0.0; a.nrows()];
+    par_rows(&mut d, |o, c| {
+        for (k, di) in c.iter_mut().enumerate() {
+            let i = o + k;
+            *di = a
+                .entries(i)
                 .filter(|&(c, _)| c as usize == i)
                 .map(|(_, v)| v.abs())
-                .sum()
-        })
-        .collect()
+                .sum();
+        }
+    });
+    d
 }
 
 /// Dense LU of the coarsest operator.
@@ -1355,12 +1433,13 @@ mod tests {
         let shuffled: Vec<usize> = (0..n).map(|k| (k * 7919 + 13) % n).collect();
         for perm in [&in_order, &shuffled] {
             let a = grid(m, perm);
-            let (agg, n_agg) = aggregate(&a, 0.08);
+            let strength = Strength::of(&a, 0.08);
+            let (agg, n_agg) = aggregate(&a, &strength);
             assert!(
                 n_agg >= PAR_ROWS,
                 "{n_agg} coarse rows: not built in blocks"
             );
-            let p = smoothed_prolongator(&a, 0.08, 0.6, &agg, n_agg);
+            let p = smoothed_prolongator(&a, &strength, 0.6, &agg, n_agg);
             let r = p.transpose();
             let fused = galerkin(&r, &a, &p);
             let reference = matmul(&r, &matmul(&a, &p));
