@@ -229,9 +229,9 @@ impl PpeSystem {
     /// particles on the free surface, bit for bit (a Dirichlet particle's pressure is zero, so
     /// its column adds nothing to the right-hand side, and no other coefficient depends on it).
     /// The system's arrays are compacted in place (a kept row's entries move only towards the
-    /// front), so no second matrix is allocated or held: one parallel pass counts the kept
-    /// entries of each row, a second moves them, chunk by chunk of rows, to the front of the
-    /// chunk's old span, and the chunks are then moved together. Flags of particles without a
+    /// front), so no second matrix is allocated or held: one parallel pass moves the kept
+    /// entries of each chunk of rows to the front of the chunk's old span and counts them, and
+    /// the chunks are then moved together. Flags of particles without a
     /// row are ignored.
     pub fn pin_to_zero(self, pinned: &[bool]) -> PpeSystem {
         let PpeSystem {
@@ -259,18 +259,6 @@ impl PpeSystem {
         drop(old_particle_of);
         let nu = particle_of.len();
         let (ip, mut indices, mut data) = matrix.into_raw_storage();
-        let is_kept = |p: usize| new_row[indices[p] as usize] != NO_ROW;
-        let counts: Vec<usize> = kept
-            .par_iter()
-            .with_min_len(ROW_CHUNK)
-            .map(|&r| (ip[r]..ip[r + 1]).filter(|&p| is_kept(p)).count())
-            .collect();
-        let mut indptr = Vec::with_capacity(nu + 1);
-        indptr.push(0usize);
-        for c in &counts {
-            indptr.push(indptr[indptr.len() - 1] + c);
-        }
-        drop(counts);
         // The chunks of kept rows and their old spans: from the first kept row's start to the
         // start of the next chunk's first kept row (the entries of the dropped rows between are
         // overwritten or left behind), disjoint and in order.
@@ -285,9 +273,13 @@ impl PpeSystem {
                 ip[ip.len() - 1]
             }
         };
+        // One parallel pass: each chunk moves its rows' kept entries to the front of its span
+        // and counts them.
+        let mut counts = vec![0usize; nu];
         {
             let mut parts = Vec::with_capacity(chunks.len());
             let (mut ind_rest, mut dat_rest) = (&mut indices[..], &mut data[..]);
+            let mut count_rest = &mut counts[..];
             let mut at = 0;
             for &(first, last) in &chunks {
                 let (start, end) = (ip[kept[first]], span_end(last));
@@ -295,25 +287,36 @@ impl PpeSystem {
                 let (_, d_tail) = std::mem::take(&mut dat_rest).split_at_mut(start - at);
                 let (ind, i_tail) = i_tail.split_at_mut(end - start);
                 let (dat, d_tail) = d_tail.split_at_mut(end - start);
-                (ind_rest, dat_rest, at) = (i_tail, d_tail, end);
-                parts.push((first..last, start, ind, dat));
+                let (cnt, c_tail) = std::mem::take(&mut count_rest).split_at_mut(last - first);
+                (ind_rest, dat_rest, count_rest, at) = (i_tail, d_tail, c_tail, end);
+                parts.push((first..last, start, ind, dat, cnt));
             }
             let new_row = &new_row;
-            parts.into_par_iter().for_each(|(rows, start, ind, dat)| {
-                let mut w = 0;
-                for &r in &kept[rows] {
-                    for p in ip[r] - start..ip[r + 1] - start {
-                        let c = new_row[ind[p] as usize];
-                        if c != NO_ROW {
-                            // w <= p: the rows before this one kept at most their entries.
-                            ind[w] = c;
-                            dat[w] = dat[p];
-                            w += 1;
+            parts
+                .into_par_iter()
+                .for_each(|(rows, start, ind, dat, cnt)| {
+                    let mut w = 0;
+                    for (&r, n) in kept[rows].iter().zip(cnt) {
+                        let row_start = w;
+                        for p in ip[r] - start..ip[r + 1] - start {
+                            let c = new_row[ind[p] as usize];
+                            if c != NO_ROW {
+                                // w <= p: the rows before this one kept at most their entries.
+                                ind[w] = c;
+                                dat[w] = dat[p];
+                                w += 1;
+                            }
                         }
+                        *n = w - row_start;
                     }
-                }
-            });
+                });
         }
+        let mut indptr = Vec::with_capacity(nu + 1);
+        indptr.push(0usize);
+        for c in &counts {
+            indptr.push(indptr[indptr.len() - 1] + c);
+        }
+        drop(counts);
         for &(first, last) in &chunks {
             let (from, len) = (ip[kept[first]], indptr[last] - indptr[first]);
             indices.copy_within(from..from + len, indptr[first]);
