@@ -395,8 +395,29 @@ fn csr_checked(
 }
 
 /// Sorts entries by column and adds duplicates, in place.
+///
+/// The rows come nearly sorted: the pair lists are ordered by particle index and the unknowns
+/// are numbered in that order, so a dummy row is sorted but for its own entry, put first. An
+/// entry out of place first or last is moved into place instead of sorting the row (a general
+/// sort took a quarter of the fluid rows' assembly, before they were written in order);
+/// anything else is sorted. A column is in a row at most twice (a pair list holds a particle once), and two
+/// values add to the same sum in either order, so the result is that of the sort, bit for bit.
 fn compress(e: &mut Vec<(u32, Real)>) {
-    e.sort_unstable_by_key(|x| x.0);
+    let sorted = |s: &[(u32, Real)]| s.windows(2).all(|w| w[0].0 <= w[1].0);
+    let n = e.len();
+    if n > 1 && !sorted(e) {
+        if sorted(&e[..n - 1]) {
+            let key = e[n - 1].0;
+            let at = e[..n - 1].partition_point(|x| x.0 < key);
+            e[at..].rotate_right(1);
+        } else if sorted(&e[1..]) {
+            let key = e[0].0;
+            let at = e[1..].partition_point(|x| x.0 < key);
+            e[..=at].rotate_left(1);
+        } else {
+            e.sort_unstable_by_key(|x| x.0);
+        }
+    }
     let mut n = 0;
     for k in 0..e.len() {
         if n > 0 && e[n - 1].0 == e[k].0 {
@@ -429,7 +450,8 @@ fn fluid_row(
         let r = f.pairs.r(i, k);
         let a = -2.0 * f.volume * f.pairs.rij(i, k).dot(&g) / (r * r + f.eta2);
         diag += a;
-        if row_of[j] != NO_ROW {
+        // The particle itself (if its list held it) adds a zero to its diagonal: left out.
+        if j != i && row_of[j] != NO_ROW {
             entries.push((row_of[j], -a));
         }
     }
@@ -440,9 +462,14 @@ fn fluid_row(
         entries.push((row_of[i], 1.0));
         return 0.0;
     }
-    entries.push((row_of[i], diag));
+    // The pair list is ordered by particle index and holds a particle once, and the unknowns
+    // are numbered in that order: the columns are already strictly increasing, and the diagonal
+    // goes in between (what sorting the row gave, bit for bit; a row out of order would fail
+    // the matrix's check).
+    let me = row_of[i];
+    let at = entries.partition_point(|e| e.0 < me);
+    entries.insert(at, (me, diag));
     let inv = 1.0 / diag;
-    compress(entries);
     for e in entries.iter_mut() {
         e.1 *= inv;
     }
@@ -480,6 +507,59 @@ mod tests {
     use crate::geometry::{generate, presets, GeometryOptions};
     use crate::kernel::{Kernel, WendlandC2};
     use crate::neighbours::CellGrid;
+
+    /// `compress` against a sort of the whole row, bit for bit: rows sorted, sorted but for the
+    /// last entry or the first (at the front, the back and inside, on a column of its own or on
+    /// one already there), and in no order.
+    #[test]
+    fn compressing_a_nearly_sorted_row_is_sorting_it() {
+        let reference = |e: &[(u32, Real)]| {
+            let mut e = e.to_vec();
+            e.sort_by_key(|x| x.0);
+            let mut out: Vec<(u32, Real)> = Vec::new();
+            for (c, v) in e {
+                match out.last_mut() {
+                    Some(last) if last.0 == c => last.1 += v,
+                    _ => out.push((c, v)),
+                }
+            }
+            out
+        };
+        let value = |c: u32| 0.1 + (c as Real * 0.37).sin();
+        let sorted: Vec<(u32, Real)> = [2u32, 5, 6, 9, 14, 15, 21]
+            .iter()
+            .map(|&c| (c, value(c)))
+            .collect();
+        let mut rows = vec![sorted.clone(), Vec::new(), vec![(3, 1.0)]];
+        for key in [0u32, 5, 7, 14, 30] {
+            let mut last = sorted.clone();
+            last.push((key, 2.5));
+            rows.push(last);
+            let mut first = vec![(key, -1.25)];
+            first.extend_from_slice(&sorted);
+            rows.push(first);
+        }
+        rows.push(vec![
+            (9, 1.0),
+            (2, 2.0),
+            (30, 3.0),
+            (5, 4.0),
+            (2, 0.5),
+            (7, 6.0),
+        ]);
+        for row in rows {
+            let mut e = row.clone();
+            compress(&mut e);
+            let r = reference(&row);
+            assert_eq!(e.len(), r.len(), "{row:?}");
+            for (a, b) in e.iter().zip(&r) {
+                assert!(
+                    a.0 == b.0 && a.1.to_bits() == b.1.to_bits(),
+                    "{row:?}: {e:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn checked_matrices_refuse_what_try_new_refuses() {
