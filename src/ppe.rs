@@ -231,8 +231,7 @@ impl PpeSystem {
     /// The system's arrays are compacted in place (a kept row's entries move only towards the
     /// front), so no second matrix is allocated or held: one parallel pass moves the kept
     /// entries of each chunk of rows to the front of the chunk's old span and counts them, and
-    /// the chunks are then moved together. Flags of particles without a
-    /// row are ignored.
+    /// the chunks are then moved together. Flags of particles without a row are ignored.
     pub fn pin_to_zero(self, pinned: &[bool]) -> PpeSystem {
         let PpeSystem {
             matrix,
@@ -396,21 +395,15 @@ fn csr_checked(
 
 /// Sorts entries by column and adds duplicates, in place.
 ///
-/// The rows come nearly sorted: the pair lists are ordered by particle index and the unknowns
-/// are numbered in that order, so a dummy row is sorted but for its own entry, put first. An
-/// entry out of place first or last is moved into place instead of sorting the row (a general
-/// sort took a quarter of the fluid rows' assembly, before they were written in order);
-/// anything else is sorted. A column is in a row at most twice (a pair list holds a particle once), and two
-/// values add to the same sum in either order, so the result is that of the sort, bit for bit.
+/// A dummy row comes sorted but for its own entry, put first (the pair lists are ordered by
+/// particle index, and the unknowns are numbered in that order): a row sorted after its first
+/// entry has that entry moved into place instead of being sorted; anything else is sorted. A
+/// column is in a row at most twice (a pair list holds a particle once), and two values add to
+/// the same sum in either order, so the result is that of the sort, bit for bit.
 fn compress(e: &mut Vec<(u32, Real)>) {
     let sorted = |s: &[(u32, Real)]| s.windows(2).all(|w| w[0].0 <= w[1].0);
-    let n = e.len();
-    if n > 1 && !sorted(e) {
-        if sorted(&e[..n - 1]) {
-            let key = e[n - 1].0;
-            let at = e[..n - 1].partition_point(|x| x.0 < key);
-            e[at..].rotate_right(1);
-        } else if sorted(&e[1..]) {
+    if e.len() > 1 && !sorted(e) {
+        if sorted(&e[1..]) {
             let key = e[0].0;
             let at = e[1..].partition_point(|x| x.0 < key);
             e[..=at].rotate_left(1);
@@ -509,8 +502,8 @@ mod tests {
     use crate::neighbours::CellGrid;
 
     /// `compress` against a sort of the whole row, bit for bit: rows sorted, sorted but for the
-    /// last entry or the first (at the front, the back and inside, on a column of its own or on
-    /// one already there), and in no order.
+    /// first entry (moved to the front, the back and inside, on a column of its own or on one
+    /// already there), and in other orders (an entry out of place last, none in place).
     #[test]
     fn compressing_a_nearly_sorted_row_is_sorting_it() {
         let reference = |e: &[(u32, Real)]| {
@@ -596,8 +589,8 @@ mod tests {
     /// Pinning particles of a system to `p = 0` gives, bit for bit, the system assembled with
     /// them on the free surface: fluid rows (their neighbours' columns dropped), dummy rows
     /// (their mirror weights' columns dropped, the dummy's own two entries summed either way)
-    /// and the numbering of the unknowns.
-    /// The system has rows enough for several of the in-place compaction's chunks.
+    /// and the numbering of the unknowns. The system has rows enough for several of the in-place
+    /// compaction's chunks.
     #[test]
     fn pinning_equals_assembling_with_those_particles_on_the_surface() {
         let dx = 0.01;
