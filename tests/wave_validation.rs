@@ -156,6 +156,16 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
         );
         // Up-crossings are interpolated linearly between samples: 1e-4 of the period.
         assert!(r.period_error(theory.period).abs() < 1e-4, "{}", g.name);
+        // The record is the theory's periodic wave: the fit's residual vanishes at its period
+        // (five harmonics leave 0.1 % of the height, the same at every period near it), and
+        // the golden-section search narrows to 1e-12 of it; 1e-6 leaves room for the
+        // residual's flat bottom.
+        assert!(
+            r.fitted_period_error(theory.period).abs() < 1e-6,
+            "{}: fitted {}",
+            g.name,
+            r.fitted_period
+        );
         // The mean over a window of W s that is not a whole number of periods: off by at most
         // the crest elevation times the leftover fraction T / W.
         let w = r.window.1 - r.window.0;
@@ -222,6 +232,47 @@ fn a_stream_function_wave_reads_back_its_height_period_and_profiles() {
     ] {
         assert!(dir.join(png).metadata().unwrap().len() > 1000, "{png}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_wave_slower_than_the_paddle_reads_back_its_own_period() {
+    // The H = 0.1 m train's gauges fed with its stream-function wave slowed in time by 2 %
+    // (eta(x, t / 1.02): the period 2 % longer, the shape the same): the fitted period and the
+    // zero up-crossing period both read +2 %, measured against the paddle's period, and the
+    // report prints the fitted one.
+    let case = shipped("wave_train_h010.toml");
+    let theory = closed_flume_wave(&case);
+    let log = synthetic_log(
+        &case,
+        &theory,
+        &|x, t| theory.elevation(x, t / 1.02),
+        0.005,
+        20.0,
+        (0.0, 0.0),
+    );
+    let dir = temp_dir("slow");
+    std::fs::write(dir.join("probes.csv"), log).unwrap();
+    let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
+    let report = std::fs::read_to_string(&s.report).unwrap();
+    let t = s.setup.maker.period();
+    let mut read = 0;
+    for (g, r) in &s.gauges {
+        let Some(r) = r else { continue };
+        // The record is exactly periodic at 1.02 T: the fit finds it as for the theory itself
+        // (the test above), to 1e-6 of the period.
+        assert!(
+            (r.fitted_period_error(t) - 0.02).abs() < 1e-6,
+            "{}: fitted {}",
+            g.name,
+            r.fitted_period
+        );
+        // A window of whole waves at the slower period: up-crossings as above, 1e-4.
+        assert!((r.period_error(t) - 0.02).abs() < 1e-4, "{}", g.name);
+        assert!(report.contains(&format!("{:.4} | +2.0 %", r.fitted_period)));
+        read += 1;
+    }
+    assert!(read >= 3, "{read} gauges read");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

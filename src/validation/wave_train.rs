@@ -37,7 +37,7 @@ use crate::case::{Case, CaseProbe};
 use crate::math::Real;
 use crate::probes::Component;
 use crate::waves::analysis::{
-    goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing, Reflection,
+    fitted_period, goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing, Reflection,
 };
 use crate::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
 use crate::waves::{PistonWaveMaker, G};
@@ -228,6 +228,12 @@ pub struct GaugeResult {
     pub height: Real,
     /// Mean zero up-crossing period, s.
     pub period: Real,
+    /// The period whose fit of the mean and [`PERIODIC_HARMONICS`] harmonics leaves the
+    /// smallest residual over the window, searched within 10 % of the target
+    /// ([`fitted_period`]), s: every sample counts, where a zero up-crossing period rests on the
+    /// crossings, which the surface's particle-scale roughness moves and multiplies. NaN where
+    /// the fit fails.
+    pub fitted_period: Real,
     /// First-harmonic height at the target period, m.
     pub harmonic_height: Real,
     /// Crest-to-trough height of the periodic part of the record, its first
@@ -251,6 +257,11 @@ impl GaugeResult {
     /// Period error relative to the target `t`.
     pub fn period_error(&self, t: Real) -> Real {
         self.period / t - 1.0
+    }
+
+    /// Fitted-period error relative to the target `t`.
+    pub fn fitted_period_error(&self, t: Real) -> Real {
+        self.fitted_period / t - 1.0
     }
 }
 
@@ -328,6 +339,13 @@ pub struct WaveTrainSummary {
 /// cases have 99.9 % of their crest-to-trough height in their first five.
 pub const PERIODIC_HARMONICS: usize = 5;
 
+/// How far from the paddle's period the fitted period is searched, as a fraction: ten times
+/// the issue's 1 % target, so that a miss of the target is measured, not cut off at the edge.
+/// The scan's 64 periods across the interval are 0.3 % of the period apart, finer than the
+/// residual's minimum is wide (about one period over the number of waves in the window: 7 % for
+/// 14 waves), so the scan lands in it before the golden-section refinement.
+const FITTED_PERIOD_SPREAD: Real = 0.1;
+
 /// Fewest wave periods in the window of a two-gauge reflection estimate: over a shorter one the
 /// first-harmonic fits are biased by the higher harmonics and the noise (the fit's error falls
 /// as one over the number of periods).
@@ -365,6 +383,14 @@ fn gauge_result(
     let periodic = periodic_fit(&t, &v, setup.maker.period(), PERIODIC_HARMONICS)
         .map(|f| f.height)
         .unwrap_or(Real::NAN);
+    let fitted = fitted_period(
+        &t,
+        &v,
+        setup.maker.period(),
+        FITTED_PERIOD_SPREAD,
+        PERIODIC_HARMONICS,
+    )
+    .unwrap_or(Real::NAN);
     let w2 = (setup.second_harmonic_start(g.x), end);
     let second = if w2.1 - w2.0 >= 2.0 * setup.maker.period() {
         let (t2, v2) = window(&table.t, column(table, &g.name)?, w2);
@@ -380,6 +406,7 @@ fn gauge_result(
         waves: zc.waves.len(),
         height: zc.mean_height,
         period: zc.mean_period,
+        fitted_period: fitted,
         harmonic_height: harmonic,
         periodic_height: periodic,
         second_harmonic: second,
@@ -780,22 +807,26 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
          the gauge's one-sample spikes and the wave-to-wave scatter. The periodic height is \
          crest to trough of the record's first {PERIODIC_HARMONICS} harmonics at the paddle's \
          period (least squares over the window), the height a regular-wave theory predicts; \
-         the first-harmonic height leaves out the higher harmonics.\n"
+         the first-harmonic height leaves out the higher harmonics. The fitted period is the \
+         one, within 10 % of the paddle's, whose fit of the mean and {PERIODIC_HARMONICS} \
+         harmonics leaves the least residual over the window: it rests on every sample, where \
+         the zero up-crossing period rests on the crossings, which the surface's roughness \
+         moves and, where it crosses the band about the mean, adds.\n"
     );
     let _ = writeln!(
         o,
-        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | periodic H (m) | periodic error | first-harmonic H (m) | first-harmonic error | second harmonic (mm) | mean level (m) |"
+        "| gauge | x (m) | window (s) | waves | H (m) | H error | T (s) | T error | fitted T (s) | fitted T error | periodic H (m) | periodic error | first-harmonic H (m) | first-harmonic error | second harmonic (mm) | mean level (m) |"
     );
     let _ = writeln!(
         o,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for (g, r) in &s.gauges {
         match r {
             Some(r) => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {} | {:+.4} |",
+                    "| {} | {} | {:.2}-{:.2} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {} | {:+.4} |",
                     g.name,
                     g.x,
                     r.window.0,
@@ -805,6 +836,8 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
                     pct(r.height_error(m.height)),
                     r.period,
                     pct(r.period_error(m.period())),
+                    r.fitted_period,
+                    pct(r.fitted_period_error(m.period())),
                     r.periodic_height,
                     pct(r.periodic_height / m.height - 1.0),
                     r.harmonic_height,
@@ -820,7 +853,7 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
             None => {
                 let _ = writeln!(
                     o,
-                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - | - | - | - | - |",
+                    "| {} | {} | from {:.2} | 0 | - | - | - | - | - | - | - | - | - | - | - | - |",
                     g.name,
                     g.x,
                     s.setup.window_start(g.x)
