@@ -5,7 +5,7 @@
 use mdbc_isph::case::Case;
 use mdbc_isph::validation::breakwater::{wave_loads, write_breakwater_report};
 use mdbc_isph::validation::wave_train::{
-    paper_profile_rmse, rmse, write_wave_train_report, WaveTrainSetup, WaveTrainSummary,
+    mean_error, paper_profile_rmse, rmse, write_wave_train_report, WaveTrainSetup, WaveTrainSummary,
 };
 use mdbc_isph::waves::analysis::harmonic_fit;
 use mdbc_isph::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
@@ -283,7 +283,7 @@ fn the_profile_errors_are_reported_over_sqrt_g_d_and_rho_g_d_beside_the_papers()
     // 0.05 m/s and 200 Pa (to the round-off of the theory against itself, under 1e-3 and 2 Pa,
     // the test above), and over sqrt(g d) = sqrt(9.81 * 0.5) = 2.2147 m/s and rho g d = 4.905
     // kPa: 0.0226 and 0.0408 (by hand). The paper's Fig. 17 values stand beside them.
-    let (_, _, report, dir) = stream_function_report((0.05, 200.0), "nd");
+    let (_, s, report, dir) = stream_function_report((0.05, 200.0), "nd");
     let row = |q: &str| {
         report
             .lines()
@@ -300,6 +300,18 @@ fn the_profile_errors_are_reported_over_sqrt_g_d_and_rho_g_d_beside_the_papers()
         assert!(r.contains(by_hand), "{r} lacks {by_hand}");
         assert!(r.contains(paper), "{r} lacks the paper's {paper}");
     }
+    // A uniform offset is all bias: the mean error is the offset, within the theory's
+    // round-off against itself (1e-3 m/s, 2 Pa), and the report prints it in its column.
+    let (crest, trough) = s.profiles.as_ref().unwrap();
+    for p in [crest, trough] {
+        assert!((mean_error(&p.velocity).unwrap() - 0.05).abs() < 1e-3);
+        for q in [&p.pressure, &p.dynamic_pressure] {
+            assert!((mean_error(q).unwrap() - 200.0).abs() < 2.0);
+        }
+    }
+    let shown = format!("{:+.4} m/s", mean_error(&crest.velocity).unwrap());
+    assert!(row("u").contains(&shown), "{} lacks {shown}", row("u"));
+    assert_eq!(mean_error(&[]), None);
     // Another wave has no value of the paper beside it.
     assert_eq!(paper_profile_rmse(0.5, 0.08), None);
     assert!(paper_profile_rmse(0.5, 0.05).is_some());

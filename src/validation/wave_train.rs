@@ -315,6 +315,18 @@ pub fn rmse(points: &[(Real, Real, Real)]) -> Option<Real> {
     Some((s / points.len() as Real).sqrt())
 }
 
+/// Mean difference of the run against the theory over the points (the RMSE's bias: the RMSE
+/// squared is this squared plus the variance of the difference), `None` for none. Under a
+/// crest or trough a uniform offset of the pressure is a mean level that differs from the
+/// still water's.
+pub fn mean_error(points: &[(Real, Real, Real)]) -> Option<Real> {
+    if points.is_empty() {
+        return None;
+    }
+    let s: Real = points.iter().map(|(_, a, b)| a - b).sum();
+    Some(s / points.len() as Real)
+}
+
 /// Everything a wave-train validation found.
 #[derive(Clone, Debug)]
 pub struct WaveTrainSummary {
@@ -906,11 +918,15 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
             let _ = writeln!(
                 o,
                 "| quantity | crest RMSE | trough RMSE | crest / trough, over sqrt(g d) or \
-                 rho g d | the paper, crest / trough | points (crest, trough) |"
+                 rho g d | the paper, crest / trough | mean error (run - theory), crest / trough | \
+                 points (crest, trough) |"
             );
-            let _ = writeln!(o, "|---|---|---|---|---|---|");
+            let _ = writeln!(o, "|---|---|---|---|---|---|---|");
             let f = |x: Option<Real>, scale: Real, unit: &str| {
                 x.map_or("-".to_string(), |v| format!("{:.4} {unit}", v * scale))
+            };
+            let signed = |x: Option<Real>, scale: Real, unit: &str| {
+                x.map_or("-".to_string(), |v| format!("{:+.4} {unit}", v * scale))
             };
             let paper = paper_profile_rmse(m.depth, m.height);
             let (u_ref, p_ref) = ((G * m.depth).sqrt(), RHO * G * m.depth);
@@ -941,12 +957,14 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
                 };
                 let _ = writeln!(
                     o,
-                    "| {label} | {} | {} | {} / {} | {} | {}, {} |",
+                    "| {label} | {} | {} | {} / {} | {} | {} / {} | {}, {} |",
                     f(rmse(c), scale, unit),
                     f(rmse(t), scale, unit),
                     nd(rmse(c)),
                     nd(rmse(t)),
                     paper.map_or("-".to_string(), |p| format!("{} / {}", p[k].0, p[k].1)),
+                    signed(mean_error(c), scale, unit),
+                    signed(mean_error(t), scale, unit),
                     c.len(),
                     t.len()
                 );
