@@ -821,6 +821,81 @@ fn edge_fill_is_the_filled_share_of_the_fluid_side() {
     }
 }
 
+/// C_cut (Eq. 14-15) weighs the fluid's velocity relative to the edge point's wall: a fixed
+/// wall's edge velocity is the paper's `sum_j v_j W_ej C_cut,j / sum_j W_ej` (by hand, over
+/// one edge point), water moving with a moving wall gives the wall's velocity whatever C_cut
+/// is, and the edge velocities follow a uniform velocity added to wall and water (Galilean
+/// invariance); the fill scaling scales the velocity relative to the wall too.
+#[test]
+fn edge_velocities_weigh_the_water_relative_to_its_wall() {
+    use mdbc_isph::mdbc::Boundary;
+    let geometry = presets::still_tank(0.3, 0.2, 0.3);
+    let generated = generate(&geometry, DX, &GeometryOptions::default()).expect("valid");
+    let mut b = Boundary::new(&generated, &geometry.walls, Vector::new(0.0, 1.0));
+    let (pos, nf, k) = tank();
+    let grid = CellGrid::build(&pos, k.support());
+    let pairs = Pairs::build(&b.edges, &pos, &grid, &k, |_, j| j < nf);
+    // Every particle flagged free-surface, a spacing from the walls: C_cut = exp(-5) for
+    // beta = 0.1, so the weights matter. Velocities vary from particle to particle.
+    let flags = vec![true; nf];
+    let dist = vec![DX; nf];
+    let v: Vec<Vector> = pos[..nf]
+        .iter()
+        .map(|r| Vector::new(0.3 + r.y, -0.2 + 2.0 * r.x))
+        .collect();
+    let edges =
+        |b: &Boundary, v: &[Vector]| b.edge_velocities(&pairs, v, &flags, &dist, DX, 0.1, true);
+
+    // Fixed walls: the paper's Eq. 14 by hand at the floor's middle edge point.
+    let fixed = edges(&b, &v);
+    let (e, _) = b
+        .edges
+        .iter()
+        .enumerate()
+        .min_by(|a, c| {
+            (a.1 - Vector::new(0.15, 0.0))
+                .norm()
+                .total_cmp(&(c.1 - Vector::new(0.15, 0.0)).norm())
+        })
+        .unwrap();
+    let c = (-5.0f64).exp();
+    let (mut num, mut den) = (Vector::zeros(), 0.0);
+    for p in pairs.range(e) {
+        let j = pairs.j[p] as usize;
+        num += v[j] * (pairs.w[p] * c);
+        den += pairs.w[p];
+    }
+    assert!(den > 0.0);
+    assert!((fixed[e] - num / den).norm() <= 1e-15 * (num / den).norm());
+
+    // Water moving with its walls: the walls' velocity, not C_cut's share of it (exp(-5)).
+    let u = Vector::new(0.7, -0.4);
+    for w in &mut b.walls {
+        w.velocity = u;
+    }
+    let along = edges(&b, &vec![u; nf]);
+    for (i, ve) in along.iter().enumerate() {
+        assert!((ve - u).norm() < 1e-14, "edge {i}: {ve:?}");
+    }
+    // Galilean invariance: wall and water both moving by u more.
+    let shifted: Vec<Vector> = v.iter().map(|x| x + u).collect();
+    let moved = edges(&b, &shifted);
+    for (i, (a, f)) in moved.iter().zip(&fixed).enumerate() {
+        assert!(
+            (a - (f + u)).norm() < 1e-14,
+            "edge {i}: {a:?} against {:?}",
+            f + u
+        );
+    }
+    // The fill scaling, relative to the wall: a half-filled side at share 0.9.
+    let fill = vec![0.45; b.edges.len()];
+    let mut scaled = moved.clone();
+    b.scale_edge_velocities_by_fill(&mut scaled, &fill, 0.9);
+    for (s, m) in scaled.iter().zip(&moved) {
+        assert!((s - (u + (m - u) * 0.5)).norm() < 1e-14);
+    }
+}
+
 #[test]
 fn the_friction_velocity_solves_the_log_law() {
     use mdbc_isph::turbulence::{friction_velocity, KAPPA, LOG_LAW_E};

@@ -287,11 +287,20 @@ impl Boundary {
             .collect()
     }
 
-    /// Edge-point velocities (Eq. 14-15): `v_e = sum_j V v_j W_ej C_cut,j / sum_j V W_ej` over
-    /// the fluid neighbours of each edge point, `C_cut = exp((dx/2 - d_w)/(beta dx))` for
-    /// free-surface particles (1 for the others), `d_w` the particle's distance to the nearest
-    /// wall. The normalisation leaves C_cut out on purpose: otherwise it would cancel for a lone
-    /// particle, which is the case it exists for.
+    /// Edge-point velocities (Eq. 14-15): `v_e = v_w + sum_j V (v_j - v_w) W_ej C_cut,j / sum_j
+    /// V W_ej` over the fluid neighbours of each edge point, `v_w` the velocity of the edge
+    /// point's wall, `C_cut = exp((dx/2 - d_w)/(beta dx))` for free-surface particles (1 for the
+    /// others), `d_w` the particle's distance to the nearest wall. The normalisation leaves C_cut
+    /// out on purpose: otherwise it would cancel for a lone particle, which is the case it
+    /// exists for.
+    ///
+    /// C_cut weighs the fluid's velocity relative to the wall, so that a free-surface particle
+    /// that is not at the wall counts as moving with it. The paper's Eq. 14 writes it on the
+    /// velocity itself, the same for a fixed wall (`v_w = 0`, bit for bit), but a moving wall
+    /// would then see such a particle as at rest: at a paddle's free-surface corner the dummy
+    /// rows (Eq. 19) push with `rho d_dm v_w . n / dt`, 1-2 kPa at the paper's wave-train
+    /// paddle, where the water moves with the paddle and hydrostatics gives a few hundred Pa
+    /// (`docs/VALIDATION.md`, "The paddle's corner").
     #[allow(clippy::too_many_arguments)]
     pub fn edge_velocities(
         &self,
@@ -313,17 +322,18 @@ impl Boundary {
                         1.0
                     }
                 };
+                let vw = self.walls[self.edge_wall[e]].velocity;
                 let (mut num, mut den) = (Vector::zeros(), 0.0);
                 for p in pairs.range(e) {
                     let j = pairs.j[p] as usize;
                     let w = pairs.w[p];
-                    num += v[j] * (w * c_of(j));
+                    num += (v[j] - vw) * (w * c_of(j));
                     den += w;
                 }
                 if den > 0.0 {
-                    num / den
+                    vw + num / den
                 } else {
-                    Vector::zeros()
+                    vw
                 }
             })
             .collect()
@@ -358,15 +368,21 @@ impl Boundary {
     }
 
     /// Scales the edge-point velocities `v_edge` (Eq. 14) of edge points filled to less than
-    /// `share` (`Parameters::edge_velocity_fill`) by `fill / share`, `fill` as
-    /// [`Boundary::edge_fill`] gives it: the wall's dummy rows then remove a partly filled
-    /// side's normal velocity by its fill instead of as if the side were full.
+    /// `share` (`Parameters::edge_velocity_fill`), relative to their wall's velocity, by
+    /// `fill / share`, `fill` as [`Boundary::edge_fill`] gives it: the wall's dummy rows then
+    /// remove a partly filled side's normal velocity by its fill instead of as if the side were
+    /// full. (A fixed wall's edge velocities are scaled as they are, bit for bit.)
     pub fn scale_edge_velocities_by_fill(&self, v_edge: &mut [Vector], fill: &[Real], share: Real) {
-        v_edge.par_iter_mut().zip(fill).for_each(|(v, &f)| {
-            if f < share {
-                *v *= f / share;
-            }
-        });
+        v_edge
+            .par_iter_mut()
+            .zip(fill)
+            .zip(&self.edge_wall)
+            .for_each(|((v, &f), &w)| {
+                if f < share {
+                    let vw = self.walls[w].velocity;
+                    *v = vw + (*v - vw) * (f / share);
+                }
+            });
     }
 
     /// Extrapolation weights of each mirror point for the dummy rows (Eq. 19-20), one per pair
