@@ -11,8 +11,9 @@
 //! zone then reflects like a wall (Kr = 0.37 measured in this channel, wave heights between
 //! 0.09 and 0.17 m along it); once per 0.01 s the rate rises from 0.25 /s at the entrance to
 //! past the wave's frequency 1.6 m in, and Kr was 0.02-0.06 without the free-surface interior
-//! gate and is 0.14 with it (the default since): two gauges over two periods read the
-//! wave-to-wave scatter of the train as well as the reflection.
+//! gate, 0.14 with it (the default since) and is 0.06 with the shipped wave trains' volume-error
+//! limit of 1 % (2026-12-25): two gauges over two periods read the wave-to-wave scatter of the
+//! train as well as the reflection.
 
 use mdbc_isph::case::run::Run;
 use mdbc_isph::case::Case;
@@ -44,6 +45,8 @@ damping_reference_dt = 0.01
 # (under 0.4 m/s) put the Courant limit at 6 ms, and the first-harmonic heights at the four
 # gauges of a test run were the same within 6 % at both caps; 2.5 times fewer steps.
 dt_max = 0.002
+# As the shipped wave trains: the volume-error source acts on errors up to 1 %.
+volume_error_limit = 0.01
 
 [[walls]]
 id = 1
@@ -201,8 +204,9 @@ fn coarse_wave_train_is_within_ten_percent_of_the_target_height() {
     // Reflection from the damping zone: the gauges 0.75 m apart (a quarter wavelength) from
     // 4.8 s, when the waves reflected from the zone's entrance have reached both, to the end:
     // 3.2 s, two periods. A sponge with Kr < 0.15 moves the local wave height by under 15 %;
-    // the paper's once-per-1e-4 s form left 0.37 here (0.14 with this one; 0.02-0.06 before the
-    // interior gate became the default).
+    // the paper's once-per-1e-4 s form left 0.37 here (0.06 with this one; 0.14 with the
+    // volume-error limit at its default 0.2 %, 0.02-0.06 before the interior gate became the
+    // default).
     let (t, a) = after(&table, "g075", 4.8);
     let (_, b) = after(&table, "g150", 4.8);
     let r = goda_suzuki(&t, &a, &b, 0.75, maker.k, period).unwrap();
