@@ -525,6 +525,11 @@ fn periodic_fit_keeps_the_harmonics_and_ignores_spikes() {
     close(f.crest, 0.06, 1e-9, "crest");
     close(f.trough, -0.04, 1e-9, "trough");
     close(f.mean, 0.5, 1e-9, "mean");
+    // Crest where omega t + 0.4 = 0 (mod 2 pi), trough at pi (there -0.05 + 0.01): the phases
+    // omega t of the extremes, to the golden-section search's 1e-9 in the value, which is
+    // quadratic in the phase, so about 1e-4 rad.
+    close(f.crest_phase, 2.0 * PI - 0.4, 1e-4, "crest phase");
+    close(f.trough_phase, PI - 0.4, 1e-4, "trough phase");
     close(f.amplitudes[0], 0.05, 1e-9, "first harmonic");
     close(f.amplitudes[1], 0.01, 1e-9, "second harmonic");
     assert!(f.amplitudes[2..].iter().all(|a| *a < 1e-9));

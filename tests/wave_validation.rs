@@ -277,6 +277,54 @@ fn a_wave_slower_than_the_paddle_reads_back_its_own_period() {
 }
 
 #[test]
+fn a_spike_on_the_gauge_does_not_move_the_profiles_crest() {
+    // The H = 0.1 m train's stream-function record with one sample at the profile gauge 0.08 m
+    // high (a drop in the gauge's line) a quarter period before the third crest: the record's
+    // highest sample in that wave is the spike, 0.39 s early, but the profile is read at the
+    // crest of the periodic wave fitted to the whole window: the theory's crest to within half
+    // a sample (2.5 ms) and the spike's pull on the fit (about 2 A / (N a1) = 2e-3 rad of phase
+    // for A = 0.08 m over N = 1,740 samples of a wave of amplitude a1 = 0.05 m: 0.5 ms).
+    let case = shipped("wave_train_h010.toml");
+    let theory = closed_flume_wave(&case);
+    let setup = WaveTrainSetup::from_case(&case).unwrap();
+    let x = setup.profile.as_ref().unwrap().x;
+    let t_period = theory.period;
+    let c = theory.celerity;
+    // Crests at the gauge where x - c t is a whole number of wavelengths; the third from the
+    // window's start.
+    let t0 = setup.window_start(x);
+    let first = x / c + ((t0 - x / c) / t_period).ceil() * t_period;
+    let crest = first + 2.0 * t_period;
+    let spike_at = ((crest - 0.25 * t_period) / 0.005).round() * 0.005;
+    let log = synthetic_log(
+        &case,
+        &theory,
+        &|xx, t| {
+            let e = theory.elevation(xx, t);
+            if (xx - x).abs() < 1e-9 && (t - spike_at).abs() < 1e-9 {
+                e + 0.08
+            } else {
+                e
+            }
+        },
+        0.005,
+        20.0,
+        (0.0, 0.0),
+    );
+    let dir = temp_dir("spike");
+    std::fs::write(dir.join("probes.csv"), log).unwrap();
+    let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
+    let (c_row, _) = s.profiles.as_ref().unwrap();
+    assert!(
+        (c_row.t - crest).abs() <= 0.003,
+        "crest read at {} s, the theory's at {crest} s",
+        c_row.t
+    );
+    assert!((c_row.eta - theory.surface_height(0.0, 0.0)).abs() < 1e-3);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn the_profile_errors_are_reported_over_sqrt_g_d_and_rho_g_d_beside_the_papers() {
     // The H = 0.1 m wave train's probes fed with the stream-function wave, every velocity
     // reading 0.05 m/s and every pressure reading 200 Pa too high: the profile RMSE are then

@@ -524,40 +524,40 @@ fn profiles(
     };
     let eta = column(table, &profile.gauge)?;
     let end = table.t.last().copied().unwrap_or(0.0);
-    let (t0, _) = (setup.window_start(profile.x), end);
+    let t0 = setup.window_start(profile.x);
     let (t, v) = window(&table.t, eta, (t0, end));
-    let Ok(zc) = zero_up_crossing(&t, &v) else {
+    // The crest and trough times of the periodic wave fitted to the gauge's whole window: the
+    // record's own highest sample would be moved by the surface's particle-scale roughness and
+    // a gauge's one-sample spikes (up to a fifth of a period at dx = 25 mm).
+    let period = setup.maker.period();
+    let Ok(fit) = periodic_fit(&t, &v, period, PERIODIC_HARMONICS) else {
         return Ok(Err(format!(
-            "no complete wave at `{}` after t = {t0:.2} s",
+            "no periodic fit at `{}` after t = {t0:.2} s",
             profile.gauge
         )));
     };
-    let Some(wave) = zc.waves.get(2) else {
+    let omega = 2.0 * std::f64::consts::PI / period;
+    // The first time at or after `from` with phase `ph`.
+    let next = |from: Real, ph: Real| {
+        let t = ph / omega;
+        t + ((from - t) / period).ceil() * period
+    };
+    // The third crest from the window's start, and the trough after it.
+    let crest_t = next(t0, fit.crest_phase) + 2.0 * period;
+    let trough_t = next(crest_t, fit.trough_phase);
+    if trough_t > end {
         return Ok(Err(format!(
-            "fewer than three complete waves at `{}` after t = {t0:.2} s",
+            "the record at `{}` ends at {end:.2} s, before the third wave's trough ({trough_t:.2} s)",
             profile.gauge
         )));
+    }
+    let nearest = |at: Real| {
+        (0..table.t.len())
+            .filter(|&i| eta[i].is_finite())
+            .min_by(|&i, &j| (table.t[i] - at).abs().total_cmp(&(table.t[j] - at).abs()))
     };
-    let (a, b) = (wave.start, wave.start + wave.period);
-    let rows: Vec<usize> = (0..table.t.len())
-        .filter(|&i| table.t[i] >= a && table.t[i] <= b && eta[i].is_finite())
-        .collect();
-    let crest = rows
-        .iter()
-        .copied()
-        .max_by(|&i, &j| eta[i].total_cmp(&eta[j]));
-    let Some(crest) = crest else {
-        return Ok(Err("the third wave has no finite sample".into()));
-    };
-    // The trough that follows the crest: the lowest sample from the crest to the end of the
-    // wave (an up-crossing wave rises, crests, falls and troughs before the next up-crossing).
-    let trough = rows
-        .iter()
-        .copied()
-        .filter(|&i| i > crest)
-        .min_by(|&i, &j| eta[i].total_cmp(&eta[j]));
-    let Some(trough) = trough else {
-        return Ok(Err("the third wave has no trough after its crest".into()));
+    let (Some(crest), Some(trough)) = (nearest(crest_t), nearest(trough_t)) else {
+        return Ok(Err(format!("`{}` has no finite sample", profile.gauge)));
     };
     Ok(Ok((
         profile_at(profile, table, crest, theory, 0.0)?,

@@ -346,6 +346,11 @@ pub struct PeriodicFit {
     pub crest: Real,
     /// Lowest point of the fitted wave under its mean (negative), m.
     pub trough: Real,
+    /// Phase `omega t` (rad, in `[0, 2 pi)`) where the fitted wave has its crest: crests at
+    /// `t = (crest_phase + 2 pi n) / omega`.
+    pub crest_phase: Real,
+    /// Phase `omega t` (rad, in `[0, 2 pi)`) of the fitted wave's trough.
+    pub trough_phase: Real,
     /// Crest-to-trough height of the fitted wave, `crest - trough`, m.
     pub height: Real,
     /// Root-mean-square of the residual over the samples used, m: what is not periodic at the
@@ -377,7 +382,7 @@ pub fn periodic_fit(
     let f = fit_harmonics(t, eta, period, harmonics)?;
     let samples = 64 * harmonics;
     let step = 2.0 * PI / samples as Real;
-    let extreme = |sign: Real| -> Real {
+    let extreme = |sign: Real| -> (Real, Real) {
         let g = |ph: Real| sign * f.wave(ph);
         let best = (0..samples)
             .map(|i| i as Real * step)
@@ -387,15 +392,18 @@ pub fn periodic_fit(
         let ph = golden_section(best - step, best + step, |ph| {
             Ok::<_, std::convert::Infallible>(-g(ph))
         });
-        f.wave(ph.unwrap_or_else(|e| match e {}))
+        let ph = ph.unwrap_or_else(|e| match e {});
+        (f.wave(ph), ph.rem_euclid(2.0 * PI))
     };
-    let (crest, trough) = (extreme(1.0), extreme(-1.0));
+    let ((crest, crest_phase), (trough, trough_phase)) = (extreme(1.0), extreme(-1.0));
     Ok(PeriodicFit {
         period,
         mean: f.mean,
         amplitudes: f.cos.iter().zip(&f.sin).map(|(a, b)| a.hypot(*b)).collect(),
         crest,
         trough,
+        crest_phase,
+        trough_phase,
         height: crest - trough,
         residual_rms: f.residual_rms,
         samples: f.samples,
