@@ -14,7 +14,8 @@
 //!   time the front of the wave group needs to get there at the linear group velocity `c_g`, and
 //!   two more periods for the front to pass) to the end of the record. Heights and periods are
 //!   the zero up-crossing means over the complete waves in the window; the first-harmonic height
-//!   of a least-squares fit at the target period is given beside them, and the periodic fit's
+//!   of a least-squares fit at the target period is given beside them, with the fitted period
+//!   (the one whose five-harmonic fit leaves the least residual), and the periodic fit's
 //!   second harmonic next to Stokes's bound amplitude (a free second harmonic from the paddle
 //!   makes it beat along the channel).
 //! - **Height lost**: the first-harmonic height at the first gauge less that at the last gauge
@@ -23,9 +24,11 @@
 //! - **Reflection**: of the gauge pairs before the damping zone whose spacing lies between 0.05
 //!   and 0.45 wavelengths, the one closest to a quarter wavelength, over the window both share
 //!   when it spans at least two periods.
-//! - **Profiles**: at the profile's gauge, the crest of the third complete wave in its window and
-//!   the trough that follows it (the probe row where that gauge's elevation is highest, lowest);
-//!   each probe point in the water at that row against the stream-function wave (Fenton's Fourier
+//! - **Profiles**: at the profile's gauge, the third crest of the periodic wave fitted to its
+//!   window (the first crest at or after the window's start, plus two periods) and the trough
+//!   that follows it (the probe rows nearest those times; the record's own highest sample is
+//!   moved by the surface's roughness and a gauge's spikes); each probe point in the water at
+//!   that row against the stream-function wave (Fenton's Fourier
 //!   method, Stokes' second definition of the celerity: no net flux, the closed flume's return
 //!   current) at its crest or trough phase. The dynamic pressure of the run is Eq. 28 with the
 //!   gauge's elevation at that row: `p - rho g (eta - z)`.
