@@ -530,8 +530,9 @@ fn profiles(
     let t0 = setup.window_start(profile.x);
     let (t, v) = window(&table.t, eta, (t0, end));
     // The crest and trough times of the periodic wave fitted to the gauge's whole window: the
-    // record's own highest sample would be moved by the surface's particle-scale roughness and
-    // a gauge's one-sample spikes (up to a fifth of a period at dx = 25 mm).
+    // record's own highest sample is moved by the surface's particle-scale roughness and a
+    // gauge's one-sample spikes (docs/VALIDATION.md, "The paper's wave trains with both
+    // changes").
     let period = setup.maker.period();
     let Ok(fit) = periodic_fit(&t, &v, period, PERIODIC_HARMONICS) else {
         return Ok(Err(format!(
