@@ -17,8 +17,7 @@ pub fn correct(
     volume: Real,
     dt: Real,
 ) -> Vec<Vector> {
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             v_star[i] - gradient_scalar(pairs, i, &correction[i], volume, p, p[i]) * (dt / rho)
         })

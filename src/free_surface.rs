@@ -39,8 +39,7 @@ pub fn detect(
     h: Real,
     n_fluid: usize,
 ) -> Vec<bool> {
-    (0..div_r.len())
-        .into_par_iter()
+    crate::pool::par_range(div_r.len())
         .map(|i| {
             let d = div_r[i];
             if d < threshold {
@@ -126,8 +125,7 @@ pub fn connected_to_open_surface(
             .map(move |k| pairs.j[k] as usize)
             .filter(|&j| j < n_fluid)
     };
-    let mut kept: Vec<bool> = (0..flags.len())
-        .into_par_iter()
+    let mut kept: Vec<bool> = crate::pool::par_range(flags.len())
         .map(|i| {
             flags[i]
                 && (fluid_neighbours(i).next().is_none()

@@ -15,8 +15,7 @@ use rayon::prelude::*;
 /// kernel values; for those of [`Pairs::build`] this is their stored `w`, bit for bit).
 pub fn kernel_sums<K: Kernel>(pairs: &Pairs, kernel: &K, volume: Real) -> Vec<Real> {
     let w0 = kernel.w(0.0);
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             volume
                 * (w0
@@ -30,8 +29,7 @@ pub fn kernel_sums<K: Kernel>(pairs: &Pairs, kernel: &K, volume: Real) -> Vec<Re
 
 /// Divergence of position `div r_i = -sum_j V r_ij . grad W_ij` (2 inside a full 2D support).
 pub fn position_divergence(pairs: &Pairs, volume: Real) -> Vec<Real> {
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             -volume
                 * pairs
@@ -56,8 +54,7 @@ pub fn correction_matrices(
     min_eigenvalue: Real,
     eigenvalue_floor: Real,
 ) -> Corrections {
-    let out: Vec<(Matrix, Real, bool)> = (0..pairs.len())
-        .into_par_iter()
+    let out: Vec<(Matrix, Real, bool)> = crate::pool::par_range(pairs.len())
         .map(|i| {
             let mut a = Matrix::zeros();
             for k in pairs.range(i) {

@@ -22,6 +22,20 @@
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// The most items one task of a parallel loop of the step takes ([`par_range`], and
+/// `with_max_len` where a loop runs over a slice). The work per particle is uneven: a particle
+/// next to a wall does more in the wall stages than one in the bulk, and the particles are
+/// ordered by cell, so the heavy ones sit together. Split as rayon splits by default (about
+/// four pieces on two threads), the last heavy piece ran on one thread while the other waited.
+/// Which task computes an item changes no result: the loops map or write each item alone.
+pub(crate) const GRAIN: usize = 256;
+
+/// `0..n` as a parallel iterator of tasks of at most [`GRAIN`] items.
+pub(crate) fn par_range(n: usize) -> rayon::iter::MaxLen<rayon::range::Iter<usize>> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().with_max_len(GRAIN)
+}
+
 /// Polls of a waiting thread without work before it starts yielding its time slice between
 /// polls.
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;

@@ -43,8 +43,7 @@ pub fn predict(
     eta2: Real,
     dt: Real,
 ) -> Vec<Vector> {
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             let nu_e = nu + eddy.nu_t(i);
             let lap = laplacian_vector(pairs, i, volume, eta2, v, &v[i]);
@@ -70,8 +69,7 @@ pub fn predict_variable(
     dt: Real,
 ) -> Vec<Vector> {
     let nf = nu_t.len();
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             let mut s = Vector::zeros();
             for k in pairs.range(i) {
@@ -111,22 +109,26 @@ pub fn apply_log_law_wall_shear(
     v_star: &mut [Vector],
 ) {
     let nf = v_star.len();
-    v_star.par_iter_mut().enumerate().for_each(|(i, vs)| {
-        let Some((y, d)) = boundary.nearest_wall(pairs, i, nf, positions[i]) else {
-            return;
-        };
-        if y >= dx || boundary.walls[boundary.wall_of[d]].condition != WallCondition::NoSlip {
-            return;
-        }
-        let n = boundary.normal[d];
-        let rel = v_n[i] - boundary.wall_velocity(d);
-        let ut = rel - n * rel.dot(&n);
-        let u = ut.norm();
-        if !(u > 0.0) {
-            return;
-        }
-        let tau = friction_velocity(u, y.max(0.25 * dx), nu);
-        let dv = (tau * tau * dt / dx).min(u);
-        *vs -= ut * (dv / u);
-    });
+    v_star
+        .par_iter_mut()
+        .with_max_len(crate::pool::GRAIN)
+        .enumerate()
+        .for_each(|(i, vs)| {
+            let Some((y, d)) = boundary.nearest_wall(pairs, i, nf, positions[i]) else {
+                return;
+            };
+            if y >= dx || boundary.walls[boundary.wall_of[d]].condition != WallCondition::NoSlip {
+                return;
+            }
+            let n = boundary.normal[d];
+            let rel = v_n[i] - boundary.wall_velocity(d);
+            let ut = rel - n * rel.dot(&n);
+            let u = ut.norm();
+            if !(u > 0.0) {
+                return;
+            }
+            let tau = friction_velocity(u, y.max(0.25 * dx), nu);
+            let dv = (tau * tau * dt / dx).min(u);
+            *vs -= ut * (dv / u);
+        });
 }

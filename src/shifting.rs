@@ -31,8 +31,7 @@ pub fn shifts<K: Kernel>(
     volume: Real,
 ) -> Vec<Vector> {
     let h = kernel.h();
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             let mut grad_c = Vector::zeros();
             for k in pairs.range(i) {

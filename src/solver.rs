@@ -774,8 +774,7 @@ impl Solver {
             free_surface
         };
         let correction = corrections.matrices;
-        let surface_distance: Vec<Real> = (0..nf)
-            .into_par_iter()
+        let surface_distance: Vec<Real> = crate::pool::par_range(nf)
             .map(|i| {
                 if free_surface[i] {
                     return 0.0;
@@ -787,8 +786,7 @@ impl Solver {
                     .fold(Real::INFINITY, Real::min)
             })
             .collect();
-        let wall_distance: Vec<Real> = (0..nf)
-            .into_par_iter()
+        let wall_distance: Vec<Real> = crate::pool::par_range(nf)
             .map(|i| {
                 // The nearest distance, at least 0: the smallest of the distances each at
                 // least 0.
@@ -999,8 +997,7 @@ impl Solver {
         } else {
             None
         };
-        let div_v: Vec<Real> = (0..nf)
-            .into_par_iter()
+        let div_v: Vec<Real> = crate::pool::par_range(nf)
             .map(|i| {
                 let identity = Matrix::identity();
                 let d = operators::divergence(pairs, i, &identity, volume, &v_star, &v_star[i]);
@@ -1046,8 +1043,7 @@ impl Solver {
         times.walls += lap.split();
         // 8. Volume error: kernel sum against its reference, the reference rescaled by how much
         // of the kernel the free surface cuts off now compared with when it was taken.
-        let volume_error: Vec<Real> = (0..nf)
-            .into_par_iter()
+        let volume_error: Vec<Real> = crate::pool::par_range(nf)
             .map(|i| {
                 if prm.volume_relaxation == 0.0 || snap.free_surface[i] {
                     return 0.0;
@@ -1227,8 +1223,7 @@ impl Solver {
         let mut guarded = 0usize;
         if prm.wall_guard {
             let limit = 0.4 * prm.dx;
-            let corrections: Vec<Option<Vector>> = (0..nf)
-                .into_par_iter()
+            let corrections: Vec<Option<Vector>> = crate::pool::par_range(nf)
                 .map(|i| {
                     let (s, d) = boundary.nearest_wall(pairs, i, nf, particles.position[i])?;
                     if s >= limit {
@@ -1262,8 +1257,7 @@ impl Solver {
             let limit = prm.collision_distance * prm.dx;
             let vel = &particles.velocity;
             let pos = &particles.position;
-            let kicks: Vec<(Vector, bool)> = (0..nf)
-                .into_par_iter()
+            let kicks: Vec<(Vector, bool)> = crate::pool::par_range(nf)
                 .map(|i| {
                     let mut dv = Vector::zeros();
                     let mut hit = false;
@@ -1333,8 +1327,7 @@ impl Solver {
                 volume,
             );
             let grad_v: Option<Vec<Matrix>> = prm.shift_velocity_correction.then(|| {
-                (0..nf)
-                    .into_par_iter()
+                crate::pool::par_range(nf)
                     .map(|i| {
                         operators::gradient_vector(
                             pairs,

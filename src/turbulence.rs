@@ -144,8 +144,7 @@ pub fn production(nu_t: Real, ss: Real) -> Real {
 /// `S_ij S_ij` of each fluid particle from the corrected gradient of `v` (fluid velocities
 /// followed by the dummies' wall-condition velocities).
 pub fn strain_rates(pairs: &Pairs, correction: &[Matrix], v: &[Vector], volume: Real) -> Vec<Real> {
-    (0..pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(pairs.len())
         .map(|i| {
             let g = operators::gradient_vector(pairs, i, &correction[i], volume, v, &v[i]);
             strain_rate_squared(&g)
@@ -207,8 +206,7 @@ pub struct Update {
 /// Shepard average of a fluid field at the mirror point of each dummy (the dummies' value,
 /// a zero normal gradient across the wall); `fallback` where no fluid is near.
 fn mirror_values(mirror_pairs: &Pairs, n_fluid: usize, f: &[Real], fallback: Real) -> Vec<Real> {
-    (0..mirror_pairs.len())
-        .into_par_iter()
+    crate::pool::par_range(mirror_pairs.len())
         .map(|d| {
             let (mut num, mut den) = (0.0, 0.0);
             for p in mirror_pairs.range(d) {
@@ -234,8 +232,7 @@ pub fn advance(inp: &Inputs, k: &[Real], eps: &[Real]) -> Update {
     let pairs = inp.pairs;
     let nu_max = NU_T_STABILITY * inp.h * inp.h / inp.dt;
     let ss = strain_rates(pairs, inp.correction, inp.velocity, inp.volume);
-    let nu_t: Vec<Real> = (0..nf)
-        .into_par_iter()
+    let nu_t: Vec<Real> = crate::pool::par_range(nf)
         .map(|i| eddy_viscosity(k[i], eps[i], ss[i], nu_max))
         .collect();
     // Fields with the dummies' mirror values appended.
@@ -245,8 +242,7 @@ pub fn advance(inp: &Inputs, k: &[Real], eps: &[Real]) -> Update {
     ee.extend(mirror_values(inp.mirror_pairs, nf, eps, EPS_FLOOR));
     let b = inp.boundary;
     let dt = inp.dt;
-    let out: Vec<(Real, Real)> = (0..nf)
-        .into_par_iter()
+    let out: Vec<(Real, Real)> = crate::pool::par_range(nf)
         .map(|i| {
             let (ki, ei) = (k[i].max(K_FLOOR), eps[i].max(EPS_FLOOR));
             // Diffusion gains and loss rates, nearest wall.

@@ -213,8 +213,7 @@ impl Boundary {
         c_van: bool,
     ) {
         let s2 = kernel.support() * kernel.support();
-        let active: Vec<bool> = (0..self.len())
-            .into_par_iter()
+        let active: Vec<bool> = crate::pool::par_range(self.len())
             .map(|k| {
                 let m = self.mirror[k];
                 let mut wet = false;
@@ -248,8 +247,7 @@ impl Boundary {
     /// Mirror-point velocities (Eq. 12): Shepard average over the fluid neighbours only.
     /// `pairs` are the mirror points' lists; `v` the particle velocities.
     pub fn mirror_velocities(&self, pairs: &Pairs, n_fluid: usize, v: &[Vector]) -> Vec<Vector> {
-        (0..self.len())
-            .into_par_iter()
+        crate::pool::par_range(self.len())
             .map(|k| {
                 let (mut num, mut den) = (Vector::zeros(), 0.0);
                 for p in pairs.range(k) {
@@ -312,8 +310,7 @@ impl Boundary {
         beta: Real,
         c_cut: bool,
     ) -> Vec<Vector> {
-        (0..self.edges.len())
-            .into_par_iter()
+        crate::pool::par_range(self.edges.len())
             .map(|e| {
                 let c_of = |j: usize| {
                     if c_cut && free_surface[j] {
@@ -343,8 +340,7 @@ impl Boundary {
     /// dummy neighbours, every dummy counted whether active or not: the solid is there either
     /// way), for [`Boundary::edge_fill`].
     pub fn edge_dummy_sums(&self, dummies: &Pairs) -> Vec<Real> {
-        (0..self.edges.len())
-            .into_par_iter()
+        crate::pool::par_range(self.edges.len())
             .map(|e| dummies.range(e).map(|p| dummies.w[p]).sum())
             .collect()
     }
@@ -355,8 +351,7 @@ impl Boundary {
     /// `fluid` holds the edge points' fluid neighbours. An edge point without fluid has fill 0;
     /// one where the dummies leave no fluid side has fill 1.
     pub fn edge_fill(&self, fluid: &Pairs, dummy_sum: &[Real], volume: Real) -> Vec<Real> {
-        (0..self.edges.len())
-            .into_par_iter()
+        crate::pool::par_range(self.edges.len())
             .map(|e| {
                 side_fill(
                     fluid.range(e).map(|p| fluid.w[p]).sum(),
@@ -400,8 +395,7 @@ impl Boundary {
         h: Real,
         first_order: bool,
     ) -> (Vec<Real>, usize) {
-        let per: Vec<(Vec<Real>, bool)> = (0..self.len())
-            .into_par_iter()
+        let per: Vec<(Vec<Real>, bool)> = crate::pool::par_range(self.len())
             .map(|k| {
                 let range = pairs.range(k);
                 let sum: Real = range.clone().map(|p| pairs.w[p]).sum();
