@@ -312,6 +312,8 @@ static MdbcSolver *test_constructor(const MdbcParams *good, MdbcGeometry *g) {
     BAD_PARAM(edge_velocity_fill, NAN, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(log_law_wall_shear, 2, MDBC_STATUS_INVALID_ARGUMENT);
     BAD_PARAM(free_surface_connected, -1, MDBC_STATUS_INVALID_ARGUMENT);
+    BAD_PARAM(free_surface_depth, -0.5, MDBC_STATUS_INVALID_PARAMETER);
+    BAD_PARAM(free_surface_depth, NAN, MDBC_STATUS_INVALID_PARAMETER);
 #undef BAD_PARAM
 
     /* Fluid outside the walls: a geometry error. */

@@ -518,6 +518,13 @@ typedef struct MdbcParams {
    * `Parameters::free_surface_connected`). Default 0: the scan's flags as they are.
    */
   int32_t free_surface_connected;
+  /**
+   * Depth of the free-surface particles' centres under the surface in particle spacings,
+   * their Dirichlet pressure `rho |g| depth dx`, in [0, 1] (see the Rust
+   * `Parameters::free_surface_depth`). Default 0: `p = 0` (Eq. 22-23); 0.5 gives still water
+   * the pressure `rho g (H - y)`.
+   */
+  double free_surface_depth;
 } MdbcParams;
 
 /**

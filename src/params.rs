@@ -82,6 +82,21 @@ pub struct Parameters {
     /// scan's flags as they are).
     #[serde(default)]
     pub free_surface_connected: bool,
+    /// Depth under the free surface of the free-surface particles' centres, in particle spacings:
+    /// their Dirichlet pressure is `rho |g| free_surface_depth dx`. A particle stands for the
+    /// water of its cell, so the top row of still water, whose centres lie `dx / 2` under the
+    /// surface, carries the hydrostatic pressure of that half spacing, and 0.5 makes still
+    /// water's pressure `rho g (H - y)`; with 0 the surface particles hold `p = 0` as Eq. 22-23
+    /// write it, and every pressure under a surface held by gravity is `rho g dx / 2` short (123
+    /// Pa at the wave trains' dx = 25 mm, more than the paper's whole total-pressure error under
+    /// their crests; the shipped wave trains set 0.5). The fluid rows hold pressure differences
+    /// and the walls' mirror weights sum to one, so the value adds itself to the whole solution
+    /// and moves no particle; only the cavitation passes (`clamp_negative_pressure`), which hold
+    /// `p >= 0`, see it. Where the surface is not held by gravity (a jet falling freely) its
+    /// pressure gradient is not hydrostatic and the value has no such reading; the dam break
+    /// keeps 0 (docs/VALIDATION.md, "The free surface's pressure"). In [0, 1]; default 0.
+    #[serde(default = "default_free_surface_depth")]
+    pub free_surface_depth: Real,
     /// Constant shifting coefficient `C_shift` of Eq. 9 (<= 0.5): `C_shift h^2` is added to the
     /// shifting diffusivity. Default 0. The constant form shifts water at rest too: still water
     /// at dx = 0.01 m drifts into an instability within 2 s at 0.1 and within 5 s at 0.02.
@@ -289,6 +304,10 @@ fn default_free_surface_interior_eigenvalue() -> Real {
     0.75
 }
 
+fn default_free_surface_depth() -> Real {
+    0.0
+}
+
 fn default_divergence_relaxation() -> Real {
     1.0
 }
@@ -341,6 +360,7 @@ impl Default for Parameters {
             free_surface_threshold: 1.5,
             free_surface_interior_eigenvalue: default_free_surface_interior_eigenvalue(),
             free_surface_connected: false,
+            free_surface_depth: default_free_surface_depth(),
             shift_coefficient: 0.0,
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
@@ -392,6 +412,11 @@ pub struct ParameterError {
 }
 
 impl Parameters {
+    /// The free-surface particles' Dirichlet pressure in Pa, `rho |g| free_surface_depth dx`.
+    pub fn free_surface_pressure(&self) -> Real {
+        self.rho * self.gravity.norm() * self.free_surface_depth * self.dx
+    }
+
     /// Smoothing length `h` in m.
     pub fn h(&self) -> Real {
         self.h_over_dx * self.dx
@@ -461,6 +486,14 @@ impl Parameters {
                 "free_surface_threshold",
                 self.free_surface_threshold,
                 "must lie in (0, 2)",
+            ));
+        }
+        if !(self.free_surface_depth.is_finite() && (0.0..=1.0).contains(&self.free_surface_depth))
+        {
+            return Err(bad(
+                "free_surface_depth",
+                self.free_surface_depth,
+                "must lie in [0, 1]",
             ));
         }
         if !(self.shift_coefficient.is_finite() && (0.0..=0.5).contains(&self.shift_coefficient)) {

@@ -1,8 +1,11 @@
 //! Assembly of the pressure Poisson equation (paper Eq. 16-23) in CSR form.
 //!
 //! Unknowns are the pressures of the fluid particles that are not on the free surface and of the
-//! active dummies. Free-surface particles hold `p = 0` (Eq. 22-23); rather than carrying identity
-//! rows their columns are dropped, which is the same system with fewer unknowns. Every fluid row
+//! active dummies. Free-surface particles hold a given pressure (Eq. 22-23 write `p = 0`; the
+//! solver gives them the hydrostatic pressure of their depth under the surface,
+//! `Parameters::free_surface_depth`); rather than carrying identity rows their columns are
+//! dropped and their known pressure moved to the right-hand side, which is the same system with
+//! fewer unknowns. Every fluid row
 //! is divided by its diagonal, so fluid and dummy rows both have unit scale (they are four to five
 //! orders apart otherwise) and the residual of every row is in pascals.
 
@@ -36,6 +39,9 @@ pub struct FluidRowInputs<'a> {
     pub correction: &'a [Matrix],
     /// Free-surface flags.
     pub free_surface: &'a [bool],
+    /// The pressure the free-surface particles hold (Pa), for the fluid and dummy rows that
+    /// reach them.
+    pub surface_pressure: Real,
     /// Corrected divergence of the predicted velocity.
     pub div_v: &'a [Real],
     /// Volume-error measure `1 - C_i / C_ref,i` of each fluid particle (0 disables it).
@@ -162,9 +168,18 @@ pub fn assemble_into(
                 let pi = particle_of[first + r];
                 let p = pi as usize;
                 let b = if p < n_fluid {
-                    fluid_row(p, fluid, &row_of, rho, dt, &mut entries)
+                    fluid_row(p, n_fluid, fluid, &row_of, rho, dt, &mut entries)
                 } else {
-                    dummy_row(p - n_fluid, n_fluid, dummy, &row_of, rho, dt, &mut entries)
+                    dummy_row(
+                        p - n_fluid,
+                        n_fluid,
+                        fluid,
+                        dummy,
+                        &row_of,
+                        rho,
+                        dt,
+                        &mut entries,
+                    )
                 };
                 if !b.is_finite() || entries.iter().any(|e| !e.1.is_finite()) {
                     return Err(format!(
@@ -225,9 +240,10 @@ impl PpeSystem {
 
     /// The same system with the particles flagged in `pinned` (indexed by particle) held at
     /// `p = 0`: their rows and columns removed, every other row's entries and right-hand side as
-    /// they were, the rows left in their order. This is the system [`assemble`] builds with those
-    /// particles on the free surface, bit for bit (a Dirichlet particle's pressure is zero, so
-    /// its column adds nothing to the right-hand side, and no other coefficient depends on it).
+    /// they were, the rows left in their order. With a free-surface pressure of zero this is the
+    /// system [`assemble`] builds with those particles on the free surface, bit for bit (a
+    /// pinned particle's pressure is zero, so its column adds nothing to the right-hand side,
+    /// and no other coefficient depends on it).
     /// The system's arrays are compacted in place (a kept row's entries move only towards the
     /// front), so no second matrix is allocated or held: one parallel pass moves the kept
     /// entries of each chunk of rows to the front of the chunk's old span and counts them, and
@@ -425,10 +441,13 @@ fn compress(e: &mut Vec<(u32, Real)>) {
 
 /// Fluid row (Eq. 16-18), written with a positive diagonal and divided by it:
 /// `sum_j a_ij (p_i - p_j) = -(rho/dt) div v*_i - gamma rho (1 - C_i/C_ref) / dt^2`,
-/// `a_ij = -2 V (r_ij . L_i grad W_ij) / (r_ij^2 + eta^2) > 0`.
+/// `a_ij = -2 V (r_ij . L_i grad W_ij) / (r_ij^2 + eta^2) > 0`; a free-surface neighbour's
+/// known pressure moves to the right-hand side, `+ a_ij p_s`.
 /// The row's entries are written to `entries` (empty on entry); returns the right-hand side.
+#[allow(clippy::too_many_arguments)]
 fn fluid_row(
     i: usize,
+    n_fluid: usize,
     f: &FluidRowInputs,
     row_of: &[u32],
     rho: Real,
@@ -437,6 +456,7 @@ fn fluid_row(
 ) -> Real {
     let l = &f.correction[i];
     let mut diag = 0.0;
+    let mut to_surface = 0.0;
     for k in f.pairs.range(i) {
         let j = f.pairs.j[k] as usize;
         let g = l * f.pairs.gw(i, k);
@@ -444,11 +464,18 @@ fn fluid_row(
         let a = -2.0 * f.volume * f.pairs.rij(i, k).dot(&g) / (r * r + f.eta2);
         diag += a;
         // The particle itself (if its list held it) adds a zero to its diagonal: left out.
-        if j != i && row_of[j] != NO_ROW {
-            entries.push((row_of[j], -a));
+        if j != i {
+            if row_of[j] != NO_ROW {
+                entries.push((row_of[j], -a));
+            } else if j < n_fluid && f.free_surface[j] {
+                to_surface += a;
+            }
         }
     }
-    let b = -(rho / dt) * f.div_v[i] - f.gamma * rho * f.volume_error[i] / (dt * dt);
+    let mut b = -(rho / dt) * f.div_v[i] - f.gamma * rho * f.volume_error[i] / (dt * dt);
+    if f.surface_pressure != 0.0 {
+        b += to_surface * f.surface_pressure;
+    }
     if !(diag > 0.0) {
         // No neighbour at all (cannot happen for a non-surface particle): hold p = 0.
         entries.clear();
@@ -469,11 +496,14 @@ fn fluid_row(
     b * inv
 }
 
-/// Dummy row (Eq. 19-21): `p_d - sum_j w_mj p_j = -rho d_dm (v*_e - v_w) . n / dt`, written to
-/// `entries` (empty on entry); returns the right-hand side.
+/// Dummy row (Eq. 19-21): `p_d - sum_j w_mj p_j = -rho d_dm (v*_e - v_w) . n / dt`, a
+/// free-surface neighbour's known pressure moved to the right-hand side (`+ w_mj p_s`), written
+/// to `entries` (empty on entry); returns the right-hand side.
+#[allow(clippy::too_many_arguments)]
 fn dummy_row(
     k: usize,
     n_fluid: usize,
+    f: &FluidRowInputs,
     d: &DummyRowInputs,
     row_of: &[u32],
     rho: Real,
@@ -483,15 +513,23 @@ fn dummy_row(
     let b = d.boundary;
     let me = n_fluid + k;
     entries.push((row_of[me], 1.0));
+    let mut to_surface = 0.0;
     for p in d.pairs.range(k) {
         let j = d.pairs.j[p] as usize;
         if row_of[j] != NO_ROW {
             entries.push((row_of[j], -d.weights[p]));
+        } else if j < n_fluid && f.free_surface[j] {
+            to_surface += d.weights[p];
         }
     }
     let ve = d.edge_velocity[b.edge_of[k]];
     compress(entries);
-    -rho * b.mirror_distance[k] * (ve - b.wall_velocity(k)).dot(&b.normal[k]) / dt
+    let rhs = -rho * b.mirror_distance[k] * (ve - b.wall_velocity(k)).dot(&b.normal[k]) / dt;
+    if f.surface_pressure != 0.0 {
+        rhs + to_surface * f.surface_pressure
+    } else {
+        rhs
+    }
 }
 
 #[cfg(test)]
@@ -627,6 +665,7 @@ mod tests {
                     pairs: &pairs,
                     correction: &correction,
                     free_surface,
+                    surface_pressure: 0.0,
                     div_v: &div_v,
                     volume_error: &volume_error,
                     gamma: 0.05,
@@ -710,5 +749,103 @@ mod tests {
         let fresh = build(&surface);
         assert_eq!(grown.matrix.indices(), fresh.matrix.indices());
         assert_eq!(bits(grown.matrix.data()), bits(fresh.matrix.data()));
+    }
+
+    /// A free-surface pressure `p_s` adds itself to the whole solution: the fluid rows hold
+    /// pressure differences (each diagonal is the sum of the row's coefficients, surface
+    /// neighbours included) and a dummy's mirror weights sum to one, so the system with the
+    /// surface at `p_s` is solved by the one with the surface at zero plus `p_s`. Checked on a
+    /// displaced still tank with random-like sources, solved to 1e-12 both ways.
+    #[test]
+    fn a_surface_pressure_adds_itself_to_the_solution() {
+        use crate::linsolve::{BiCgStab, LinearSolver, Preconditioner};
+        let dx = 0.01;
+        let geometry = presets::still_tank(0.3, 0.2, 0.3);
+        let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
+        let nf = g.fluid.len();
+        let mut pos = g.fluid.clone();
+        pos.extend(g.dummies.iter().map(|d| d.position));
+        for (i, r) in pos.iter_mut().enumerate().take(nf) {
+            r.x += 0.1 * dx * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+            r.y += 0.1 * dx * ((i * 104729 % 11) as f64 / 11.0 - 0.5);
+        }
+        let h = 1.3 * dx;
+        let k = WendlandC2::new(h);
+        let grid = CellGrid::build(&pos, k.support());
+        let pairs = Pairs::build(&pos[..nf], &pos, &grid, &k, |i, j| i != j);
+        let mut boundary = Boundary::new(&g, &geometry.walls, Vector::new(0.0, 1.0));
+        let mirror_pairs = Pairs::build(&boundary.mirror, &pos, &grid, &k, |_, j| j < nf);
+        // Active as the solver makes them: fluid within the support of the mirror point.
+        for d in 0..boundary.len() {
+            boundary.active[d] = !mirror_pairs.range(d).is_empty();
+        }
+        let (weights, _) = boundary.mirror_weights(&mirror_pairs, &pos, h, true);
+        let sums: Vec<Real> = (0..boundary.len())
+            .filter(|&d| boundary.active[d])
+            .map(|d| mirror_pairs.range(d).map(|p| weights[p]).sum())
+            .collect();
+        let correction = vec![Matrix::identity(); nf];
+        let div_v: Vec<Real> = (0..nf).map(|i| ((i % 17) as f64 - 8.0) * 0.01).collect();
+        let volume_error = vec![0.0; nf];
+        let edge_velocity: Vec<Vector> = (0..boundary.edges.len())
+            .map(|e| Vector::new(0.01 * (e % 3) as f64, -0.02 * (e % 2) as f64))
+            .collect();
+        let top = pos[..nf].iter().map(|r| r.y).fold(f64::MIN, f64::max);
+        let surface: Vec<bool> = pos[..nf].iter().map(|r| r.y > top - 0.6 * dx).collect();
+        // A dummy whose mirror stencil reaches the surface: the corner of a side wall.
+        let reaching = (0..boundary.len()).any(|d| {
+            mirror_pairs
+                .range(d)
+                .any(|p| (mirror_pairs.j[p] as usize) < nf && surface[mirror_pairs.j[p] as usize])
+        });
+        assert!(reaching, "no dummy row reaches the surface");
+        let solve = |p_s: Real| {
+            let system = assemble(
+                nf,
+                &FluidRowInputs {
+                    pairs: &pairs,
+                    correction: &correction,
+                    free_surface: &surface,
+                    surface_pressure: p_s,
+                    div_v: &div_v,
+                    volume_error: &volume_error,
+                    gamma: 0.0,
+                    volume: dx * dx,
+                    eta2: (0.1 * h).powi(2),
+                },
+                &DummyRowInputs {
+                    boundary: &boundary,
+                    pairs: &mirror_pairs,
+                    weights: &weights,
+                    edge_velocity: &edge_velocity,
+                },
+                1000.0,
+                1e-3,
+            )
+            .expect("finite");
+            let mut x = vec![0.0; system.rhs.len()];
+            BiCgStab::new(Preconditioner::Ilu0)
+                .with_tolerance(1e-12)
+                .solve(&system.matrix, &system.rhs, &mut x)
+                .expect("converges");
+            x
+        };
+        let p_s = 49.05; // rho g dx / 2 at dx = 0.01
+        let (zero, offset) = (solve(0.0), solve(p_s));
+        let scale = zero.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let worst = zero
+            .iter()
+            .zip(&offset)
+            .map(|(a, b)| (b - a - p_s).abs())
+            .fold(0.0, f64::max);
+        // The mirror weights sum to one up to rounding; the solves' own error is 1e-12 of the
+        // right-hand side's scale, and the bound is 1e-7 of the solution's: an offset that
+        // missed the dummy rows or a row's surface share would leave errors of order p_s.
+        let off_one = sums.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
+        assert!(off_one < 1e-9, "mirror weights sum to 1 within {off_one}");
+        assert!(
+            worst < 1e-7 * (scale + p_s),
+            "offset solution off by {worst} Pa (scale {scale} Pa)"
+        );
     }
 }

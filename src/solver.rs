@@ -1087,12 +1087,16 @@ impl Solver {
             std::mem::take(&mut snap.kernel_sum),
             std::mem::take(&mut snap.wall_distance),
         ));
+        // The free-surface particles' Dirichlet pressure (`Parameters::free_surface_depth`); a
+        // particle pinned at zero by a cavitation pass below holds zero.
+        let surface_pressure = prm.free_surface_pressure();
         let first = ppe::assemble_into(
             nf,
             &ppe::FluidRowInputs {
                 pairs,
                 correction: &snap.correction,
                 free_surface: &snap.free_surface,
+                surface_pressure,
                 div_v: &div_v,
                 volume_error: &volume_error,
                 gamma: prm.volume_relaxation,
@@ -1160,6 +1164,11 @@ impl Solver {
             residual: info.residual,
         };
         let mut p_new = vec![0.0; particles.len()];
+        for (p, &s) in p_new.iter_mut().zip(&snap.free_surface) {
+            if s {
+                *p = surface_pressure;
+            }
+        }
         for (r, &i) in system.particle_of.iter().enumerate() {
             p_new[i as usize] = if prm.clamp_negative_pressure {
                 x[r].max(0.0)

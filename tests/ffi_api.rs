@@ -338,6 +338,16 @@ fn params_defaults_and_validation() {
             "free_surface_connected",
         ),
         (
+            Box::new(|p| p.free_surface_depth = 1.5),
+            MdbcStatus::InvalidParameter,
+            "free_surface_depth",
+        ),
+        (
+            Box::new(|p| p.free_surface_depth = f64::NAN),
+            MdbcStatus::InvalidParameter,
+            "free_surface_depth",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

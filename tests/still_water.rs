@@ -152,3 +152,63 @@ fn still_water_without_c_van_is_worse() {
     );
     assert!(with.max_speed < 0.01 * (g * DEPTH).sqrt());
 }
+
+/// `Parameters::free_surface_depth = 0.5`: the surface particles hold the hydrostatic pressure
+/// of the half spacing above their centres, and still water's pressure is `rho g (H - y)`,
+/// the surface at the water's height H; with 0 (Eq. 22-23) every pressure is `rho g dx / 2`
+/// short of it. The value adds itself to the whole solution, so the particles move as without
+/// it.
+#[test]
+fn a_surface_at_half_a_spacing_makes_still_water_hydrostatic_to_its_surface() {
+    let (dx, depth) = (DX, 0.3);
+    let run = |free_surface_depth: f64| {
+        let params = Parameters {
+            dx,
+            free_surface_depth,
+            ..Parameters::default()
+        };
+        let mut s = Solver::new(params, &presets::still_tank(0.6, depth, 0.5)).expect("valid case");
+        s.advance_to(0.1).expect("steps");
+        let p = s.particles();
+        let nf = p.n_fluid;
+        (p.position[..nf].to_vec(), p.pressure[..nf].to_vec())
+    };
+    let (rho, g) = (1000.0, 9.81);
+    let offset = 0.5 * rho * g * dx; // 98.1 Pa
+    let worst = |pos: &[Vector], p: &[f64], surface: f64| {
+        pos.iter()
+            .zip(p)
+            .map(|(r, p)| (p - rho * g * (surface - r.y)).abs())
+            .fold(0.0, f64::max)
+    };
+    let (pos0, p0) = run(0.0);
+    let (pos1, p1) = run(0.5);
+    // Measured at this spacing, 0.1 s from rest: 7.3 Pa (0.25 % of rho g H) against
+    // rho g (H - y) with the surface at half a spacing, and the same without the offset against
+    // the surface at the particles' centres, H - dx / 2 (the start's pressure waves). The bound,
+    // 1 % of rho g H plus a tenth of the offset (39 Pa), fails a surface held at zero, off by
+    // the whole offset (98 Pa, 3.3 % of rho g H).
+    let bound = 0.01 * rho * g * depth + 0.1 * offset;
+    let at_surface = worst(&pos1, &p1, depth);
+    let at_centres = worst(&pos0, &p0, depth - 0.5 * dx);
+    println!("largest error: {at_surface:.1} Pa (0.5), {at_centres:.1} Pa (0, against H - dx/2)");
+    assert!(at_surface < bound, "{at_surface} Pa against rho g (H - y)");
+    assert!(
+        at_centres < bound,
+        "{at_centres} Pa against rho g (H - dx/2 - y)"
+    );
+    assert!(
+        worst(&pos0, &p0, depth) > 0.9 * offset,
+        "without the offset the pressure should miss rho g (H - y) by about {offset} Pa"
+    );
+    // The particles move as without the offset. The runs differ only where a cavitation pass
+    // pins a particle at zero, which the offset spares near the surface (measured: 9e-8 m, 5e-6
+    // dx); the bound, 1e-4 dx (2 micrometres), is a millionth of what an unbalanced 98 Pa over a
+    // spacing would move a particle in 0.1 s (about 2.5 cm).
+    let moved = pos0
+        .iter()
+        .zip(&pos1)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-4 * dx, "positions differ by {moved} m");
+}

@@ -45,8 +45,10 @@ damping_reference_dt = 0.01
 # (under 0.4 m/s) put the Courant limit at 6 ms, and the first-harmonic heights at the four
 # gauges of a test run were the same within 6 % at both caps; 2.5 times fewer steps.
 dt_max = 0.002
-# As the shipped wave trains: the volume-error source acts on errors up to 1 %.
+# As the shipped wave trains: the volume-error source acts on errors up to 1 %, and the
+# free-surface particles hold the hydrostatic pressure of half a spacing.
 volume_error_limit = 0.01
+free_surface_depth = 0.5
 
 [[walls]]
 id = 1

@@ -109,6 +109,7 @@ module mdbc_isph
     real(c_double) :: edge_velocity_fill
     integer(c_int32_t) :: log_law_wall_shear
     integer(c_int32_t) :: free_surface_connected
+    real(c_double) :: free_surface_depth
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -167,6 +167,11 @@ pub struct MdbcParams {
     /// divergence of position is below the threshold (0/1; see the Rust
     /// `Parameters::free_surface_connected`). Default 0: the scan's flags as they are.
     pub free_surface_connected: i32,
+    /// Depth of the free-surface particles' centres under the surface in particle spacings,
+    /// their Dirichlet pressure `rho |g| depth dx`, in [0, 1] (see the Rust
+    /// `Parameters::free_surface_depth`). Default 0: `p = 0` (Eq. 22-23); 0.5 gives still water
+    /// the pressure `rho g (H - y)`.
+    pub free_surface_depth: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -248,6 +253,7 @@ impl From<&Parameters> for MdbcParams {
             edge_velocity_fill: p.edge_velocity_fill,
             log_law_wall_shear: p.log_law_wall_shear.into(),
             free_surface_connected: p.free_surface_connected.into(),
+            free_surface_depth: p.free_surface_depth,
         }
     }
 }
@@ -353,6 +359,7 @@ impl MdbcParams {
                 self.free_surface_connected,
                 "params.free_surface_connected",
             )?,
+            free_surface_depth: self.free_surface_depth,
             ..Parameters::default()
         };
         p.validate()
