@@ -2,12 +2,12 @@
 //!
 //! Unknowns are the pressures of the fluid particles that are not on the free surface and of the
 //! active dummies. Free-surface particles hold a given pressure (Eq. 22-23 write `p = 0`; the
-//! solver gives them the hydrostatic pressure of their depth under the surface,
+//! solver can give them the hydrostatic pressure of their depth under the surface,
 //! `Parameters::free_surface_depth`); rather than carrying identity rows their columns are
 //! dropped and their known pressure moved to the right-hand side, which is the same system with
-//! fewer unknowns. Every fluid row
-//! is divided by its diagonal, so fluid and dummy rows both have unit scale (they are four to five
-//! orders apart otherwise) and the residual of every row is in pascals.
+//! fewer unknowns. Every fluid row is divided by its diagonal, so fluid and dummy rows both have
+//! unit scale (they are four to five orders apart otherwise) and the residual of every row is in
+//! pascals.
 
 use crate::linsolve::CsrMatrix;
 use crate::math::{Matrix, Real, Vector};
