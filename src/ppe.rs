@@ -539,6 +539,31 @@ mod tests {
     use crate::kernel::{Kernel, WendlandC2};
     use crate::neighbours::CellGrid;
 
+    /// A still tank `width` x `depth` (walls as high as it is wide) at spacing `dx`: its
+    /// geometry, particles, and the positions of fluid then dummies, the fluid displaced off
+    /// the lattice by up to a twentieth of a spacing so that the coefficients differ from row
+    /// to row.
+    fn displaced_tank(
+        width: Real,
+        depth: Real,
+        dx: Real,
+    ) -> (
+        crate::geometry::Geometry,
+        crate::geometry::GeneratedParticles,
+        Vec<Vector>,
+    ) {
+        let geometry = presets::still_tank(width, depth, width);
+        let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
+        let nf = g.fluid.len();
+        let mut pos = g.fluid.clone();
+        pos.extend(g.dummies.iter().map(|d| d.position));
+        for (i, r) in pos.iter_mut().enumerate().take(nf) {
+            r.x += 0.1 * dx * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+            r.y += 0.1 * dx * ((i * 104729 % 11) as f64 / 11.0 - 0.5);
+        }
+        (geometry, g, pos)
+    }
+
     /// `compress` against a sort of the whole row, bit for bit: rows sorted, sorted but for the
     /// first entry (moved to the front, the back and inside, on a column of its own or on one
     /// already there), and in other orders (an entry out of place last, none in place).
@@ -632,16 +657,8 @@ mod tests {
     #[test]
     fn pinning_equals_assembling_with_those_particles_on_the_surface() {
         let dx = 0.01;
-        let geometry = presets::still_tank(0.4, 0.3, 0.4);
-        let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
+        let (geometry, g, pos) = displaced_tank(0.4, 0.3, dx);
         let nf = g.fluid.len();
-        let mut pos = g.fluid.clone();
-        pos.extend(g.dummies.iter().map(|d| d.position));
-        // Displaced off the lattice so that the coefficients differ from row to row.
-        for (i, r) in pos.iter_mut().enumerate().take(nf) {
-            r.x += 0.1 * dx * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
-            r.y += 0.1 * dx * ((i * 104729 % 11) as f64 / 11.0 - 0.5);
-        }
         let h = 1.3 * dx;
         let k = WendlandC2::new(h);
         let grid = CellGrid::build(&pos, k.support());
@@ -760,15 +777,8 @@ mod tests {
     fn a_surface_pressure_adds_itself_to_the_solution() {
         use crate::linsolve::{BiCgStab, LinearSolver, Preconditioner};
         let dx = 0.01;
-        let geometry = presets::still_tank(0.3, 0.2, 0.3);
-        let g = generate(&geometry, dx, &GeometryOptions::default()).expect("valid");
+        let (geometry, g, pos) = displaced_tank(0.3, 0.2, dx);
         let nf = g.fluid.len();
-        let mut pos = g.fluid.clone();
-        pos.extend(g.dummies.iter().map(|d| d.position));
-        for (i, r) in pos.iter_mut().enumerate().take(nf) {
-            r.x += 0.1 * dx * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
-            r.y += 0.1 * dx * ((i * 104729 % 11) as f64 / 11.0 - 0.5);
-        }
         let h = 1.3 * dx;
         let k = WendlandC2::new(h);
         let grid = CellGrid::build(&pos, k.support());
