@@ -16,7 +16,13 @@
 //! `--case FILE` runs a case file (docs/case-format.md) from rest instead of the dam break: its
 //! geometry and parameters, with `--dx`, `--precond`, `--amg-reuse` and
 //! `--ilu-blocks` applied where given; a case with moving walls is refused, because this bench
-//! does not drive them.
+//! does not drive them. `--interleave K` runs the window on one thread and on `--threads N`
+//! (default 2) in turns of K steps, two solvers from the same state, and prints the ratio of
+//! the two with the spread of single turns and a table per stage: a one-to-N-thread comparison
+//! that a machine's drift between runs does not decide; `--repeat R` runs that window R times
+//! from the same state and adds the comparison of each turn's fastest time (`--print-turns`
+//! prints them turn by turn). `benches/ceiling.rs` measures what the machine itself gives from
+//! one thread to N on perfectly parallel work.
 
 use mdbc_isph::case::Case;
 use mdbc_isph::geometry::presets;
@@ -47,7 +53,11 @@ fn main() {
     let max_steps: usize = arg(&args, "--steps")
         .and_then(|s| s.parse().ok())
         .unwrap_or(usize::MAX);
-    if let Some(n) = arg(&args, "--threads").and_then(|s| s.parse::<usize>().ok()) {
+    let interleave = args.iter().any(|a| a == "--interleave");
+    if let Some(n) = arg(&args, "--threads")
+        .and_then(|s| s.parse::<usize>().ok())
+        .filter(|_| !interleave)
+    {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
@@ -131,6 +141,36 @@ fn main() {
         "--t-end {t_end}: the window must end after its start, t = {t_start} s"
     );
     let (nf, nd) = (solver.particles().n_fluid, solver.particles().n_dummy());
+    if let Some(block) = arg(&args, "--interleave") {
+        let block: usize = block
+            .parse()
+            .ok()
+            .filter(|&b| b > 0)
+            .unwrap_or_else(|| panic!("--interleave {block:?}: expected a count of steps"));
+        let threads: usize = arg(&args, "--threads")
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(2);
+        // The second solver: the first's state restored into one made like it.
+        let mut many = Solver::new(solver.parameters().clone(), &geometry).expect("valid case");
+        many.restore_state(solver.checkpoint_state())
+            .unwrap_or_else(|e| panic!("--interleave: {e}"));
+        let repeat: usize = arg(&args, "--repeat")
+            .map(|s| {
+                s.parse()
+                    .ok()
+                    .filter(|&r| r > 0)
+                    .unwrap_or_else(|| panic!("--repeat {s:?}: expected a count"))
+            })
+            .unwrap_or(1);
+        let turns = Turns {
+            block,
+            threads,
+            repeat,
+            print_turns: args.iter().any(|a| a == "--print-turns"),
+        };
+        interleaved(solver, many, turns, t_end, max_steps);
+        return;
+    }
     let mut times = Vec::new();
     let mut iterations = Vec::new();
     let start = Instant::now();
@@ -217,6 +257,148 @@ fn main() {
     if let Some(e) = failure {
         println!("stopped early: {e}");
     }
+}
+
+/// The options of `--interleave`.
+struct Turns {
+    /// Steps per turn.
+    block: usize,
+    /// Threads of the second solver's pool.
+    threads: usize,
+    /// Repetitions of the window.
+    repeat: usize,
+    /// Whether each turn's fastest times are printed.
+    print_turns: bool,
+}
+
+/// `--interleave K [--repeat R]`: the same window on one thread and on `threads`, two solvers
+/// from the same state, each on a pool of its own, in turns of `block` steps (the order of the
+/// two swapped from turn to turn), so that a machine whose speed drifts from minute to minute
+/// slows both alike. The two runs take the same steps bit for bit (no result depends on the
+/// thread count), checked after every turn. With `repeat` above 1 the window is run that many
+/// times from the same state, and each turn's fastest time over the repetitions is kept for
+/// each thread count: a machine's interference only ever slows a turn, so the sums of the
+/// fastest turns compare the two as a quiet machine would. Prints a row per repetition (each
+/// one's mean step, the ratio of the two, the spread of the ratios of single turns), the row
+/// of the fastest turns, and a table per stage over all repetitions; with `print_turns` also
+/// each turn's fastest times.
+fn interleaved(mut one: Solver, mut many: Solver, turns: Turns, t_end: f64, max_steps: usize) {
+    let Turns {
+        block,
+        threads,
+        repeat,
+        print_turns,
+    } = turns;
+    let pool = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("thread pool")
+    };
+    let (pool_one, pool_many) = (pool(1), pool(threads));
+    // A turn: `steps` steps of `solver` on `pool`; its seconds.
+    let turn = |solver: &mut Solver, pool: &rayon::ThreadPool, steps: usize| -> f64 {
+        let t0 = Instant::now();
+        pool.install(|| {
+            for _ in 0..steps {
+                solver.step().unwrap_or_else(|e| panic!("step failed: {e}"));
+            }
+        });
+        t0.elapsed().as_secs_f64()
+    };
+    let start = one.checkpoint_state();
+    // Each turn's fastest seconds over the repetitions, one thread and `threads`.
+    let (mut best_one, mut best_many): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+    let mut steps = 0usize;
+    println!(
+        "1 and {threads} threads in turns of {block} steps, {repeat} repetition(s) of the window"
+    );
+    println!();
+    println!("| repetition | steps | 1 thread ms/step | {threads} threads ms/step | ratio of the totals | median turn ratio | turn ratios min-max |");
+    println!("|---|---|---|---|---|---|---|");
+    for r in 0..repeat {
+        if r > 0 {
+            for s in [&mut one, &mut many] {
+                s.restore_state(start.clone())
+                    .unwrap_or_else(|e| panic!("--repeat: {e}"));
+            }
+        }
+        let (mut t_one, mut t_many, mut ratios) = (0.0, 0.0, Vec::new());
+        steps = 0;
+        let mut k = 0usize;
+        while one.time() < t_end && steps < max_steps {
+            // `block` steps, or fewer to `--steps`; the last turn may pass `t_end`.
+            let n = block.min(max_steps - steps);
+            let (a, b) = if k % 2 == 0 {
+                let a = turn(&mut one, &pool_one, n);
+                (a, turn(&mut many, &pool_many, n))
+            } else {
+                let b = turn(&mut many, &pool_many, n);
+                (turn(&mut one, &pool_one, n), b)
+            };
+            assert_eq!(
+                one.time().to_bits(),
+                many.time().to_bits(),
+                "the one-thread and {threads}-thread runs parted"
+            );
+            if k < best_one.len() {
+                best_one[k] = best_one[k].min(a);
+                best_many[k] = best_many[k].min(b);
+            } else {
+                best_one.push(a);
+                best_many.push(b);
+            }
+            t_one += a;
+            t_many += b;
+            ratios.push(a / b);
+            steps += n;
+            k += 1;
+        }
+        ratios.sort_by(f64::total_cmp);
+        println!(
+            "| {} | {steps} | {:.2} | {:.2} | {:.2}x | {:.2}x | {:.2}-{:.2}x |",
+            r + 1,
+            1e3 * t_one / steps as f64,
+            1e3 * t_many / steps as f64,
+            t_one / t_many,
+            ratios[ratios.len() / 2],
+            ratios[0],
+            ratios[ratios.len() - 1]
+        );
+    }
+    if print_turns {
+        println!();
+        println!("| turn | fastest 1 thread ms | fastest {threads} threads ms | ratio |");
+        println!("|---|---|---|---|");
+        for (k, (a, b)) in best_one.iter().zip(&best_many).enumerate() {
+            println!(
+                "| {} | {:.2} | {:.2} | {:.2}x |",
+                k + 1,
+                1e3 * a,
+                1e3 * b,
+                a / b
+            );
+        }
+    }
+    let (b1, bn): (f64, f64) = (best_one.iter().sum(), best_many.iter().sum());
+    println!(
+        "| fastest turns | {steps} | {:.2} | {:.2} | {:.2}x | | |",
+        1e3 * b1 / steps as f64,
+        1e3 * bn / steps as f64,
+        b1 / bn
+    );
+    let (s1, sn) = (one.stage_times(), many.stage_times());
+    let all_steps = s1.steps.max(1) as f64;
+    println!();
+    println!("| stage (all repetitions) | 1 thread ms/step | {threads} threads ms/step | ratio |");
+    println!("|---|---|---|---|");
+    let per = |d: std::time::Duration| 1e3 * d.as_secs_f64() / all_steps;
+    for ((name, a), (_, b)) in s1.stages().into_iter().zip(sn.stages()) {
+        let (a, b) = (per(a), per(b));
+        println!("| {name} | {a:.2} | {b:.2} | {:.2}x |", a / b.max(1e-12));
+    }
+    let (a, b) = (per(s1.total()), per(sn.total()));
+    println!("| total | {a:.2} | {b:.2} | {:.2}x |", a / b.max(1e-12));
 }
 
 /// Peak resident set size of this process in KiB (`VmHWM`), where /proc is available.
