@@ -413,6 +413,10 @@ fn report_mentions_arrivals(report: &Path) -> bool {
         arrivals
             .lines()
             .any(|l| l.starts_with(&format!("| {g} | ")))
+    }) && ["H2 to H3", "H3 to H4", "H4 to wall"].iter().all(|leg| {
+        arrivals
+            .lines()
+            .any(|l| l.starts_with(&format!("| {leg} | ")))
     })
 }
 
@@ -641,6 +645,24 @@ fn a_report_of_the_measurement_resampled_shows_small_errors() {
         wall.difference().unwrap().abs() * time_scale() < 1e-3,
         "{wall:?}"
     );
+    // The front's speeds between the arrivals, by hand from the records with the threshold
+    // crossings interpolated between samples: H2 0.99776, H3 1.64040, H4 2.14711 (level 0.01 d)
+    // and sensor 1 2.44310 (0.05 rho g d), in t sqrt(g/d); over 0.249, 0.2485 and 0.2475 m
+    // that is 2.2156, 2.8044 and 4.7816 m/s (the hand values rounded to 1e-4).
+    let legs: Vec<(&str, &str)> = summary
+        .front_speeds
+        .iter()
+        .map(|f| (f.from.as_str(), f.to.as_str()))
+        .collect();
+    assert_eq!(legs, [("H2", "H3"), ("H3", "H4"), ("H4", "wall")]);
+    for (f, hand) in summary.front_speeds.iter().zip([2.2156, 2.8044, 4.7816]) {
+        let measured = f.measured.unwrap();
+        assert!((measured - hand).abs() < 1e-3, "{f:?}");
+        // The "run" is the measurement resampled at 1 ms: each arrival within a sample of the
+        // measured one (above), so each leg's 52-112 ms within 2 ms, its speed within 4 %.
+        let simulated = f.simulated.unwrap();
+        assert!((simulated - measured).abs() < 0.04 * measured, "{f:?}");
+    }
     // Noise: the resampled pressure has some (1 ms samples of the 20 kHz record), the
     // measurement more (the full 20 kHz record).
     for n in &summary.noise {

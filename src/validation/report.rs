@@ -280,6 +280,8 @@ impl WallArrival {
 pub struct GaugeArrival {
     /// `H2`..`H4`.
     pub name: String,
+    /// The gauge's distance from the reservoir wall, m.
+    pub position: Real,
     /// In the measurement.
     pub measured: Option<Real>,
     /// In the run, if its level rises that far.
@@ -291,6 +293,56 @@ impl GaugeArrival {
     pub fn difference(&self) -> Option<Real> {
         Some(self.simulated? - self.measured?)
     }
+}
+
+/// The surge front's mean speed between two of its arrivals (gauges H2-H4, then the far wall),
+/// in the measurement and in the run, m/s: the distance over the time between the two
+/// arrivals of [`Summary::gauge_arrivals`] and [`Summary::wall_arrival`].
+///
+/// The measured gauge records and the measured sensor-1 record are different records of the
+/// experiment (the paper's Fig. 16 and its Fig. 18 "peak event 5";
+/// `data/lobovsky2014/PROVENANCE.md`), so the last leg's measured speed mixes the two records'
+/// clocks.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FrontSpeed {
+    /// Where the leg starts: `H2`, `H3` or `H4`.
+    pub from: String,
+    /// Where it ends: `H3`, `H4` or `wall`.
+    pub to: String,
+    /// Its length, m.
+    pub length: Real,
+    /// In the measurement, when both of its arrivals are known.
+    pub measured: Option<Real>,
+    /// In the run, when both of its arrivals are known.
+    pub simulated: Option<Real>,
+}
+
+/// The front's speed over each leg between consecutive arrivals: the gauges in order of
+/// distance, then the far wall.
+fn front_speeds(gauges: &[GaugeArrival], wall: &WallArrival) -> Vec<FrontSpeed> {
+    let mut points: Vec<(String, Real, Option<Real>, Option<Real>)> = gauges
+        .iter()
+        .map(|g| (g.name.clone(), g.position, g.measured, g.simulated))
+        .collect();
+    points.sort_by(|a, b| a.1.total_cmp(&b.1));
+    points.push(("wall".into(), TANK_LENGTH, wall.measured, wall.simulated));
+    let speed = |length: Real, a: Option<Real>, b: Option<Real>| {
+        let dt = (b? - a?) * time_scale();
+        (dt > 0.0).then(|| length / dt)
+    };
+    points
+        .windows(2)
+        .map(|w| {
+            let length = w[1].1 - w[0].1;
+            FrontSpeed {
+                from: w[0].0.clone(),
+                to: w[1].0.clone(),
+                length,
+                measured: speed(length, w[0].2, w[1].2),
+                simulated: speed(length, w[0].3, w[1].3),
+            }
+        })
+        .collect()
 }
 
 /// The pressure noise of one sensor, `p / (rho g d)`.
@@ -315,6 +367,8 @@ pub struct Summary {
     pub wall_arrival: WallArrival,
     /// When the surge reaches gauges H2-H4.
     pub gauge_arrivals: Vec<GaugeArrival>,
+    /// The front's speed between those arrivals and the far wall's.
+    pub front_speeds: Vec<FrontSpeed>,
     /// The sensor-2 peak check, when a band file was given.
     pub peak: Option<PeakCheck>,
     /// Noise window, `t sqrt(g/d)`, and moving-average width in s.
@@ -434,12 +488,14 @@ pub fn write_report_with(
         .filter(|p| p.position > COLUMN_WIDTH)
         .map(|p| GaugeArrival {
             name: p.name.into(),
+            position: p.position,
             measured: p.series.first_crossing(ARRIVAL_LEVEL),
             simulated: table
                 .series(p.name, D, Some(0.0))
                 .and_then(|s| s.first_crossing(ARRIVAL_LEVEL)),
         })
-        .collect();
+        .collect::<Vec<_>>();
+    let front_speeds = front_speeds(&gauge_arrivals, &wall_arrival);
     let (mut arr_t, mut arr_x): (Vec<Real>, Vec<Real>) = arrivals.iter().copied().unzip();
     if let Some(t) = impact {
         arr_t.push(t);
@@ -626,6 +682,7 @@ pub fn write_report_with(
         probes,
         wall_arrival,
         gauge_arrivals,
+        front_speeds,
         peak,
         noise_window: options.noise_window,
         noise_average: options.noise_average,
@@ -826,6 +883,25 @@ fn markdown(s: &Summary, probes_csv: &Path, rows: usize, options: &ReportOptions
             |d| format!("{d:+.3} ({:+.1} ms)", d * time_scale() * 1e3)
         )
     );
+    let _ = writeln!(
+        m,
+        "\nThe front's mean speed between those arrivals (m/s). The measured gauges and \
+         sensor 1 are different records of the experiment (its Fig. 16 and Fig. 18), so the \
+         last leg's measured speed mixes two records' clocks:\n"
+    );
+    let _ = writeln!(m, "| leg | length (m) | measured | simulated |");
+    let _ = writeln!(m, "|---|---|---|---|");
+    for f in &s.front_speeds {
+        let _ = writeln!(
+            m,
+            "| {} to {} | {:.4} | {} | {} |",
+            f.from,
+            f.to,
+            f.length,
+            fmt_opt(f.measured, 2),
+            fmt_opt(f.simulated, 2)
+        );
+    }
     let _ = writeln!(m, "\n## Sensor 2 impact peak\n");
     match &s.peak {
         None => {
