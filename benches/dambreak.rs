@@ -366,6 +366,13 @@ fn interleaved(mut one: Solver, mut many: Solver, turns: Turns, t_end: f64, max_
             ratios[ratios.len() - 1]
         );
     }
+    let (b1, bn): (f64, f64) = (best_one.iter().sum(), best_many.iter().sum());
+    println!(
+        "| fastest turns | {steps} | {:.2} | {:.2} | {:.2}x | | |",
+        1e3 * b1 / steps as f64,
+        1e3 * bn / steps as f64,
+        b1 / bn
+    );
     if print_turns {
         println!();
         println!("| turn | fastest 1 thread ms | fastest {threads} threads ms | ratio |");
@@ -380,13 +387,6 @@ fn interleaved(mut one: Solver, mut many: Solver, turns: Turns, t_end: f64, max_
             );
         }
     }
-    let (b1, bn): (f64, f64) = (best_one.iter().sum(), best_many.iter().sum());
-    println!(
-        "| fastest turns | {steps} | {:.2} | {:.2} | {:.2}x | | |",
-        1e3 * b1 / steps as f64,
-        1e3 * bn / steps as f64,
-        b1 / bn
-    );
     let (s1, sn) = (one.stage_times(), many.stage_times());
     let all_steps = s1.steps.max(1) as f64;
     println!();

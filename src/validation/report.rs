@@ -300,7 +300,7 @@ impl GaugeArrival {
 /// arrivals of [`Summary::gauge_arrivals`] and [`Summary::wall_arrival`].
 ///
 /// The measured gauge records and the measured sensor-1 record are different records of the
-/// experiment (the paper's Fig. 16 and its Fig. 18 "peak event 5";
+/// experiment (Lobovsky et al.'s Fig. 16 and their Fig. 18 "peak event 5";
 /// `data/lobovsky2014/PROVENANCE.md`), so the last leg's measured speed mixes the two records'
 /// clocks.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -886,7 +886,8 @@ fn markdown(s: &Summary, probes_csv: &Path, rows: usize, options: &ReportOptions
     let _ = writeln!(
         m,
         "\nThe front's mean speed between those arrivals (m/s). The measured gauges and \
-         sensor 1 are different records of the experiment (its Fig. 16 and Fig. 18), so the \
+         sensor 1 are different records of the experiment (Lobovsky et al.'s Fig. 16 and \
+         Fig. 18), so the \
          last leg's measured speed mixes two records' clocks:\n"
     );
     let _ = writeln!(m, "| leg | length (m) | measured | simulated |");
