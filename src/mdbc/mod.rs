@@ -93,8 +93,17 @@ pub fn first_order_weights(
         let b = Vector3::new(1.0, d.x, d.y);
         mom += b * b.transpose() * (pairs.w[p] / sum);
     }
-    let eig = mom.symmetric_eigenvalues();
-    if !(eig.min() > 1e-3 * eig.max()) {
+    // The moment matrix's conditioning, from the closed-form eigenvalues; where they fall so
+    // near the bound that their error could decide (and for non-finite moments), from the
+    // iterative ones, which the closed form stands in for.
+    let (lo, hi) = symmetric_eigen_range(&mom);
+    let conditioned = if (lo - 1e-3 * hi).abs() > 1e-6 * hi {
+        lo > 1e-3 * hi
+    } else {
+        let eig = mom.symmetric_eigenvalues();
+        eig.min() > 1e-3 * eig.max()
+    };
+    if !conditioned {
         return None;
     }
     let inv = mom.try_inverse()?;
@@ -107,6 +116,33 @@ pub fn first_order_weights(
         .collect();
     let lebesgue: Real = w.iter().map(|x| x.abs()).sum();
     (lebesgue <= MAX_LEBESGUE).then_some(w)
+}
+
+/// The smallest and the largest eigenvalue of the symmetric 3x3 matrix `m`, in closed form
+/// (the trigonometric solution of the characteristic cubic; Smith 1961), which the conditioning
+/// test of [`first_order_weights`] needs for every mirror point of every step. The error is a
+/// few ulps of the largest eigenvalue where the eigenvalues are apart, and grows to about the
+/// square root of the precision (1e-8 of the largest) where two of them meet, at the ends of
+/// the arc cosine's range. Non-finite entries give non-finite values.
+fn symmetric_eigen_range(m: &Matrix3<Real>) -> (Real, Real) {
+    let off = m[(0, 1)] * m[(0, 1)] + m[(0, 2)] * m[(0, 2)] + m[(1, 2)] * m[(1, 2)];
+    let q = (m[(0, 0)] + m[(1, 1)] + m[(2, 2)]) / 3.0;
+    let d = [m[(0, 0)] - q, m[(1, 1)] - q, m[(2, 2)] - q];
+    let p2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + 2.0 * off;
+    if !(p2 > 0.0) {
+        // A multiple of the identity (or non-finite entries, which `q` carries on).
+        return (q + p2, q + p2);
+    }
+    let p = (p2 / 6.0).sqrt();
+    // det((m - q I) / p) / 2, clamped to the cosine's range against round-off.
+    let b = |i: usize, j: usize| (if i == j { d[i] } else { m[(i, j)] }) / p;
+    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+        - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+    let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    (smallest, largest)
 }
 
 impl Boundary {
@@ -432,5 +468,77 @@ impl Boundary {
                 self.edges[e] += w.velocity * dt;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form against nalgebra's iterative eigenvalues.
+    fn check(m: Matrix3<Real>) {
+        let eig = m.symmetric_eigenvalues();
+        let (lo, hi) = symmetric_eigen_range(&m);
+        let scale = eig.amax().max(Real::MIN_POSITIVE);
+        // Where two eigenvalues meet (a rank-one moment matrix has a double zero) the closed
+        // form's error is about sqrt(eps) = 1.5e-8 of the largest, times the matrix's few
+        // entries' worth of round-off: 1e-7 bounds it (measured here: up to 7.0e-9 for the
+        // smallest, 1.7e-15 for the largest). The mirror weights' test falls back to the
+        // iterative eigenvalues within 1e-6 of its bound.
+        assert!(
+            (lo - eig.min()).abs() <= 1e-7 * scale,
+            "{m}: {lo} vs {}",
+            eig.min()
+        );
+        assert!(
+            (hi - eig.max()).abs() <= 1e-7 * scale,
+            "{m}: {hi} vs {}",
+            eig.max()
+        );
+    }
+
+    #[test]
+    fn closed_form_eigenvalues_match_the_iterative_ones() {
+        // Moment matrices of the kind the mirror weights build: sums of b b^T, b = (1, x, y).
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as Real / (1u64 << 53) as Real) * 2.0 - 1.0
+        };
+        for n in [1, 2, 3, 5, 12, 30] {
+            for _ in 0..200 {
+                let mut m = Matrix3::zeros();
+                for _ in 0..n {
+                    let b = Vector3::new(1.0, 2.0 * rand(), 2.0 * rand());
+                    m += b * b.transpose() * (0.5 + 0.5 * rand().abs());
+                }
+                check(m);
+            }
+        }
+        // Points on a line: singular (the smallest eigenvalue 0), the case the test refuses.
+        let mut line = Matrix3::zeros();
+        for k in 0..5 {
+            let b = Vector3::new(1.0, 0.3 * k as Real, 0.6 * k as Real);
+            line += b * b.transpose();
+        }
+        check(line);
+        let (lo, hi) = symmetric_eigen_range(&line);
+        assert!(lo.abs() < 1e-7 * hi && !(lo > 1e-3 * hi));
+        // Diagonal, repeated and identity matrices.
+        check(Matrix3::from_diagonal(&Vector3::new(3.0, 1.0, 2.0)));
+        check(Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 5.0)));
+        check(Matrix3::identity() * 4.0);
+        assert_eq!(
+            symmetric_eigen_range(&(Matrix3::identity() * 4.0)),
+            (4.0, 4.0)
+        );
+        // Non-finite entries stay non-finite, so the test of the weights refuses them.
+        let mut bad = Matrix3::identity();
+        bad[(1, 2)] = Real::NAN;
+        bad[(2, 1)] = Real::NAN;
+        let (lo, hi) = symmetric_eigen_range(&bad);
+        assert!(!(lo > 1e-3 * hi));
     }
 }
