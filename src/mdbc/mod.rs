@@ -201,7 +201,9 @@ impl Boundary {
     /// The nearest wall of fluid particle `i` at `r`: over its dummy neighbours in `pairs` (a
     /// list whose points are the `n_fluid` fluid particles, dummies numbered from `n_fluid`),
     /// the smallest [`Boundary::normal_distance`] and that dummy (the first in the list among
-    /// equal distances); `None` when no dummy is a neighbour.
+    /// equal distances); `None` when no dummy is a neighbour. A point's pairs are ordered by
+    /// particle index ([`Pairs::build`]), so its dummies are the tail of its list, found by
+    /// bisection: most fluid particles have none.
     pub fn nearest_wall(
         &self,
         pairs: &Pairs,
@@ -209,13 +211,12 @@ impl Boundary {
         n_fluid: usize,
         r: Vector,
     ) -> Option<(Real, usize)> {
+        let range = pairs.range(i);
+        let first =
+            range.start + pairs.j[range.clone()].partition_point(|&j| (j as usize) < n_fluid);
         let mut nearest: Option<(Real, usize)> = None;
-        for k in pairs.range(i) {
-            let j = pairs.j[k] as usize;
-            if j < n_fluid {
-                continue;
-            }
-            let d = j - n_fluid;
+        for k in first..range.end {
+            let d = pairs.j[k] as usize - n_fluid;
             let y = self.normal_distance(d, r);
             if nearest.map_or(true, |(s, _)| y < s) {
                 nearest = Some((y, d));
