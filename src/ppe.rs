@@ -114,9 +114,10 @@ pub fn assemble_into(
             particle_of.push((n_fluid + k) as u32);
         }
     }
-    // A row has at most one entry per pair of its particle plus the diagonal: the rows are
-    // written in place at those bounds, in parallel chunks of rows (each with one scratch list
-    // reused from row to row), and then moved together. The matrix is never held twice.
+    // A row has at most one entry per pair of its particle plus the diagonal: each chunk of
+    // rows owns the span of its rows' bounds and writes its rows one after the other from the
+    // span's start, in parallel (each chunk with one scratch list reused from row to row); the
+    // chunks are then moved together, a block each. The matrix is never held twice.
     let nu = particle_of.len();
     let mut bound = Vec::with_capacity(nu + 1);
     bound.push(0usize);
@@ -135,8 +136,10 @@ pub fn assemble_into(
         mut data,
     } = storage;
     // Exactly what is needed when the arrays grow (not the doubling of an amortised growth).
-    refill(&mut indices, capacity, 0);
-    refill(&mut data, capacity, 0.0);
+    // What the last step left in them is overwritten where a row is written, and the rest is
+    // never read, so they are not cleared.
+    fit(&mut indices, capacity, 0);
+    fit(&mut data, capacity, 0.0);
     let mut rhs = vec![0.0; nu];
     let mut lengths = vec![0usize; nu];
     let mut parts = Vec::with_capacity(nu.div_ceil(ROW_CHUNK));
@@ -157,11 +160,12 @@ pub fn assemble_into(
             parts.push((first, a, b, c, d));
         }
     }
-    // Each chunk's outcome, in row order, so that an error names the first bad row.
-    let outcomes: Vec<Result<(), String>> = parts
+    // Each chunk's outcome (the entries it wrote), in row order, so that an error names the
+    // first bad row.
+    let outcomes: Vec<Result<usize, String>> = parts
         .into_par_iter()
         .map(|(first, ind, dat, rh, len)| {
-            let base = bound[first];
+            let mut at = 0;
             let mut entries = Vec::with_capacity(64);
             for (r, (b_out, len_out)) in rh.iter_mut().zip(len.iter_mut()).enumerate() {
                 entries.clear();
@@ -186,32 +190,41 @@ pub fn assemble_into(
                         "non-finite coefficient in the row of particle {pi}"
                     ));
                 }
-                let at = bound[first + r] - base;
                 if entries.len() > bound[first + r + 1] - bound[first + r] {
                     return Err(format!(
                         "the row of particle {pi} has {} entries, more than its bound",
                         entries.len()
                     ));
                 }
+                // The rows before this one in the chunk are within their bounds, so this one
+                // starts at or before its own bound and ends within the chunk's span.
                 for (k, e) in entries.iter().enumerate() {
                     ind[at + k] = e.0;
                     dat[at + k] = e.1;
                 }
+                at += entries.len();
                 *b_out = b;
                 *len_out = entries.len();
             }
-            Ok(())
+            Ok(at)
         })
         .collect();
-    outcomes.into_iter().collect::<Result<(), String>>()?;
+    let used = outcomes
+        .into_iter()
+        .collect::<Result<Vec<usize>, String>>()?;
+    let mut nnz = 0;
+    for (c, &n) in used.iter().enumerate() {
+        let from = bound[c * ROW_CHUNK];
+        indices.copy_within(from..from + n, nnz);
+        data.copy_within(from..from + n, nnz);
+        nnz += n;
+    }
     let mut indptr = Vec::with_capacity(nu + 1);
     indptr.push(0usize);
-    let mut nnz = 0;
-    for (r, &n) in lengths.iter().enumerate() {
-        indices.copy_within(bound[r]..bound[r] + n, nnz);
-        data.copy_within(bound[r]..bound[r] + n, nnz);
-        nnz += n;
-        indptr.push(nnz);
+    let mut end = 0;
+    for &n in &lengths {
+        end += n;
+        indptr.push(end);
     }
     indices.truncate(nnz);
     data.truncate(nnz);
@@ -224,11 +237,15 @@ pub fn assemble_into(
     })
 }
 
-/// Sets `v` to `len` copies of `value`, growing its capacity to exactly `len` when it is short.
-fn refill<T: Copy>(v: &mut Vec<T>, len: usize, value: T) {
-    v.clear();
-    v.reserve_exact(len);
-    v.resize(len, value);
+/// Sets `v`'s length to `len`, its first entries kept and any new ones `value`, growing its
+/// capacity to exactly `len` when it is short.
+fn fit<T: Copy>(v: &mut Vec<T>, len: usize, value: T) {
+    if v.len() < len {
+        v.reserve_exact(len - v.len());
+        v.resize(len, value);
+    } else {
+        v.truncate(len);
+    }
 }
 
 impl PpeSystem {
