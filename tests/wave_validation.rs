@@ -277,6 +277,70 @@ fn a_wave_slower_than_the_paddle_reads_back_its_own_period() {
 }
 
 #[test]
+fn the_height_in_time_shows_a_modulated_train_and_not_a_steady_one() {
+    // The H = 0.05 m train's stream-function record, steady and with its elevation scaled by
+    // 1 + 0.15 sin(2 pi t / 6T). A window of two periods averages the modulation over a third
+    // of its period, sin(pi / 3) / (pi / 3) = 0.827 of it: the windows' heights span about
+    // +-12.4 % about their middle, at least +-10 % (the windows start a period apart, so one
+    // lies within a sixth of a modulation period of each extreme: cos(pi / 3) of the extreme
+    // at worst, and more than 12.4 % x 0.8 = 10 % with the extremes' neighbours) and at most
+    // the modulation's +-15 %.
+    let case = shipped("wave_train_h005.toml");
+    let theory = closed_flume_wave(&case);
+    let t_wave = WaveTrainSetup::from_case(&case).unwrap().maker.period();
+    let mut spans = Vec::new();
+    for (tag, depth) in [("steady", 0.0), ("modulated", 0.15)] {
+        let a = move |t: f64| 1.0 + depth * (2.0 * PI * t / (6.0 * t_wave)).sin();
+        let log = synthetic_log(
+            &case,
+            &theory,
+            &|x, t| a(t) * theory.elevation(x, t),
+            0.005,
+            20.0,
+            (0.0, 0.0),
+        );
+        let dir = temp_dir(tag);
+        std::fs::write(dir.join("probes.csv"), log).unwrap();
+        let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
+        let report = std::fs::read_to_string(&s.report).unwrap();
+        assert!(report.contains("## The height in time"));
+        for (g, r) in &s.gauges {
+            let Some(r) = r else { continue };
+            if r.window_heights.len() < 6 {
+                continue;
+            }
+            let h: Vec<f64> = r.window_heights.iter().map(|w| w.height).collect();
+            let (lo, hi) = h
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(l, u), &v| (l.min(v), u.max(v)));
+            // Consecutive windows a period apart, the first at the gauge window's first sample
+            // (within a sample, 5 ms, of its start).
+            let first = r.window_heights[0].start;
+            assert!((first - r.window.0).abs() <= 0.005 + 1e-9, "{}", g.name);
+            for (k, w) in r.window_heights.iter().enumerate() {
+                assert!((w.start - (first + k as f64 * t_wave)).abs() < 1e-9);
+            }
+            assert!(report.contains(&format!("| {} | {} | {lo:.4} |", g.name, h.len())));
+            spans.push((tag, g.name.clone(), lo, hi, r.harmonic_height));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let steady: Vec<_> = spans.iter().filter(|s| s.0 == "steady").collect();
+    let modulated: Vec<_> = spans.iter().filter(|s| s.0 == "modulated").collect();
+    assert!(steady.len() >= 3 && modulated.len() == steady.len());
+    for (_, name, lo, hi, whole) in steady {
+        // A periodic record: every window of whole periods reads the same height, to the
+        // sampling's quadrature error (1e-4 of it, `waves::analysis`'s tests).
+        assert!(hi - lo < 1e-3 * whole, "{name}: {lo} to {hi}");
+    }
+    for (_, name, lo, hi, _) in modulated {
+        let mid = 0.5 * (lo + hi);
+        let half = 0.5 * (hi - lo) / mid;
+        assert!((0.10..0.15).contains(&half), "{name}: +-{half}");
+    }
+}
+
+#[test]
 fn a_spike_on_the_gauge_does_not_move_the_profiles_crest() {
     // The H = 0.1 m train's stream-function record with one sample at the profile gauge 0.08 m
     // high (a drop in the gauge's line) a quarter period before the third crest: the record's

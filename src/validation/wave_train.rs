@@ -40,7 +40,8 @@ use crate::case::{Case, CaseProbe};
 use crate::math::Real;
 use crate::probes::Component;
 use crate::waves::analysis::{
-    fitted_period, goda_suzuki, harmonic_fit, periodic_fit, zero_up_crossing, Reflection,
+    fitted_period, goda_suzuki, harmonic_fit, periodic_fit, window_heights, zero_up_crossing,
+    Reflection, WindowHeight,
 };
 use crate::waves::stream_function::{CurrentCriterion, StreamFunctionWave};
 use crate::waves::{PistonWaveMaker, G};
@@ -249,6 +250,10 @@ pub struct GaugeResult {
     pub second_harmonic: Real,
     /// Mean level in the window less the still-water depth, m.
     pub mean_level: Real,
+    /// First-harmonic height over windows of [`HEIGHT_WINDOW_PERIODS`] periods a period apart
+    /// across the window ([`window_heights`]): how the train's height at the gauge moves in
+    /// time, which the height over the whole window averages.
+    pub window_heights: Vec<WindowHeight>,
 }
 
 impl GaugeResult {
@@ -361,6 +366,12 @@ pub const PERIODIC_HARMONICS: usize = 5;
 /// 14 waves), so the scan lands in it before the golden-section refinement.
 const FITTED_PERIOD_SPREAD: Real = 0.1;
 
+/// Periods in each window of [`GaugeResult::window_heights`]: two, so that the surface's
+/// particle-scale roughness (of the order of a spacing at a crest and at a trough, over a few
+/// samples) is averaged over two crests and troughs, while a change of the train's height over
+/// a few periods still shows. The windows start a period apart.
+pub const HEIGHT_WINDOW_PERIODS: Real = 2.0;
+
 /// Fewest wave periods in the window of a two-gauge reflection estimate: over a shorter one the
 /// first-harmonic fits are biased by the higher harmonics and the noise (the fit's error falls
 /// as one over the number of periods).
@@ -406,6 +417,8 @@ fn gauge_result(
         PERIODIC_HARMONICS,
     )
     .unwrap_or(Real::NAN);
+    let windows = window_heights(&t, &v, setup.maker.period(), HEIGHT_WINDOW_PERIODS, 1.0)
+        .unwrap_or_default();
     let w2 = (setup.second_harmonic_start(g.x), end);
     let second = if w2.1 - w2.0 >= 2.0 * setup.maker.period() {
         let (t2, v2) = window(&table.t, column(table, &g.name)?, w2);
@@ -426,6 +439,7 @@ fn gauge_result(
         periodic_height: periodic,
         second_harmonic: second,
         mean_level: zc.mean_level - setup.maker.depth,
+        window_heights: windows,
     }))
 }
 
@@ -759,6 +773,57 @@ fn pct(x: Real) -> String {
     format!("{:+.1} %", 100.0 * x)
 }
 
+/// The table of the gauges' first-harmonic heights over two-period windows
+/// ([`GaugeResult::window_heights`]).
+fn height_in_time(o: &mut String, s: &WaveTrainSummary) {
+    let h = s.setup.maker.height;
+    let _ = writeln!(o, "## The height in time\n");
+    let _ = writeln!(
+        o,
+        "First-harmonic height over windows of {HEIGHT_WINDOW_PERIODS} periods starting a period \
+         apart across each gauge's window: how far the train's height moves in time, which the \
+         heights above average. Standard deviation over the windows; within 5 %: the share of \
+         windows within the target's 5 %.\n"
+    );
+    let _ = writeln!(
+        o,
+        "| gauge | windows | lowest (m) | median (m) | highest (m) | standard deviation (m) | within 5 % |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+    for (g, r) in &s.gauges {
+        let mut v: Vec<Real> = r
+            .as_ref()
+            .map(|r| r.window_heights.iter().map(|w| w.height).collect())
+            .unwrap_or_default();
+        if v.is_empty() {
+            let _ = writeln!(o, "| {} | 0 | - | - | - | - | - |", g.name);
+            continue;
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        let n = v.len() as Real;
+        let mean = v.iter().sum::<Real>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / n).sqrt();
+        let median = if v.len() % 2 == 1 {
+            v[v.len() / 2]
+        } else {
+            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+        };
+        let within = v.iter().filter(|x| (*x / h - 1.0).abs() <= 0.05).count();
+        let _ = writeln!(
+            o,
+            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.0} % |",
+            g.name,
+            v.len(),
+            v[0],
+            median,
+            v[v.len() - 1],
+            sd,
+            100.0 * within as Real / n
+        );
+    }
+    let _ = writeln!(o);
+}
+
 fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> String {
     let m = &s.setup.maker;
     let th = &s.theory;
@@ -890,6 +955,7 @@ fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> Stri
             let _ = writeln!(o, "Height lost: fewer than two gauges with waves.\n");
         }
     }
+    height_in_time(&mut o, s);
     let _ = writeln!(o, "## Reflection (Goda & Suzuki, two gauges)\n");
     match &s.reflection {
         Ok((a, b, r)) => {

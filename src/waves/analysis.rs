@@ -467,6 +467,69 @@ fn golden_section<E>(
     Ok(0.5 * (a + b))
 }
 
+/// The first-harmonic height of one window of a record ([`window_heights`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WindowHeight {
+    /// Start of the window, s.
+    pub start: Real,
+    /// First-harmonic height at the period over the window, m ([`harmonic_fit`]).
+    pub height: Real,
+}
+
+/// The first-harmonic height ([`harmonic_fit`] at `period`) over consecutive windows of `span`
+/// periods, each starting `stride` periods after the last, from `t[0]` for as long as a whole
+/// window lies within the record. A regular train gives the same height in every window (its
+/// higher harmonics are orthogonal to the first over whole periods); how much the heights move
+/// from window to window is how much the train's height moves in time, which a fit over the
+/// whole record averages away and a difference between two gauges cannot tell from a loss of
+/// height along the flume. A window with fewer than half its samples finite (a gauge dry for
+/// part of it) is left out, as is one whose fit fails.
+///
+/// # Errors
+///
+/// Lengths that differ, bad times, and a `period`, `span` or `stride` that is not positive and
+/// finite.
+pub fn window_heights(
+    t: &[Real],
+    eta: &[Real],
+    period: Real,
+    span: Real,
+    stride: Real,
+) -> Result<Vec<WindowHeight>, WaveError> {
+    check_times(t, &[eta])?;
+    positive("period", period)?;
+    positive("window span", span)?;
+    positive("window stride", stride)?;
+    let (Some(&first), Some(&last)) = (t.first(), t.last()) else {
+        return Ok(Vec::new());
+    };
+    let (length, step) = (span * period, stride * period);
+    let mut out = Vec::new();
+    for k in 0.. {
+        let start = first + k as Real * step;
+        let end = start + length;
+        // A millionth of a period of slack lets a window end on the record's last sample.
+        if end > last + 1e-6 * period {
+            break;
+        }
+        let (a, b) = (
+            t.partition_point(|&v| v < start),
+            t.partition_point(|&v| v < end),
+        );
+        let finite = eta[a..b].iter().filter(|v| v.is_finite()).count();
+        if 2 * finite < b - a {
+            continue;
+        }
+        if let Ok(f) = harmonic_fit(&t[a..b], &eta[a..b], period) {
+            out.push(WindowHeight {
+                start,
+                height: f.height,
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// Incident and reflected waves separated from two gauges.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reflection {
@@ -570,5 +633,82 @@ mod tests {
         let e: Vec<Real> = t.iter().map(|x| 1.0 - (x - 0.17) * (x - 0.17)).collect();
         let v = refine_extremum(&t, &e, 2, 0, 4);
         assert!((v - 1.0).abs() < 1e-14, "{v}");
+    }
+
+    /// A record sampled at 100 Hz: `mean + a(t) cos(w t) + 0.2 a(t) cos(2 w t)`.
+    fn modulated(period: Real, a: impl Fn(Real) -> Real, end: Real) -> (Vec<Real>, Vec<Real>) {
+        let w = 2.0 * PI / period;
+        let t: Vec<Real> = (0..=(end * 100.0).round() as usize)
+            .map(|i| i as Real * 0.01)
+            .collect();
+        let e = t
+            .iter()
+            .map(|&t| 0.5 + a(t) * (w * t).cos() + 0.2 * a(t) * (2.0 * w * t).cos())
+            .collect();
+        (t, e)
+    }
+
+    #[test]
+    fn window_heights_are_steady_on_a_regular_train() {
+        let (t, e) = modulated(1.0, |_| 0.025, 10.0);
+        let w = window_heights(&t, &e, 1.0, 2.0, 1.0).unwrap();
+        // Windows of two periods every period from 0 to 8 s: nine, the last ending on the
+        // record's last sample.
+        assert_eq!(w.len(), 9);
+        assert!((w[8].start - 8.0).abs() < 1e-12);
+        for x in &w {
+            // Over whole periods of a sampled record the second harmonic leaves the first's fit
+            // to round-off and the sampling's quadrature error (201 samples a window, the end
+            // sample counted twice over the period: about 1e-4 of the height).
+            assert!((x.height - 0.05).abs() < 1e-5, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn window_heights_follow_a_slow_modulation() {
+        // Height 0.05 m +- 20 % over 8 s. A window of two 1 s periods reads twice the mean of
+        // the amplitude over it; what else the fit takes up (the modulated harmonics' leakage
+        // into the first's fit) is of the order of the modulation's change over a period times
+        // the harmonics' orthogonality defect, measured here under 0.3 % of the height.
+        let a = |t: Real| 0.025 * (1.0 + 0.2 * (2.0 * PI * t / 8.0).sin());
+        let (t, e) = modulated(1.0, a, 16.0);
+        let w = window_heights(&t, &e, 1.0, 2.0, 1.0).unwrap();
+        assert_eq!(w.len(), 15);
+        for x in &w {
+            let inside: Vec<Real> = t
+                .iter()
+                .copied()
+                .filter(|&v| v >= x.start && v < x.start + 2.0)
+                .collect();
+            let expected = 2.0 * inside.iter().map(|&v| a(v)).sum::<Real>() / inside.len() as Real;
+            assert!(
+                (x.height - expected).abs() < 0.005 * expected,
+                "{x:?} against {expected}"
+            );
+        }
+        let (lo, hi) = w.iter().fold((Real::INFINITY, 0.0), |(lo, hi), x| {
+            (x.height.min(lo), x.height.max(hi))
+        });
+        assert!(lo < 0.042 && hi > 0.058, "{lo} {hi}");
+    }
+
+    #[test]
+    fn window_heights_reject_a_bad_span_and_skip_a_dry_window() {
+        let (t, mut e) = modulated(1.0, |_| 0.025, 6.0);
+        assert!(window_heights(&t, &e, 1.0, 0.0, 1.0).is_err());
+        assert!(window_heights(&t, &e, 1.0, 2.0, Real::NAN).is_err());
+        assert!(window_heights(&t, &e[1..], 1.0, 2.0, 1.0).is_err());
+        // A dry gauge over 0-3.5 s: of the windows starting at 0-4 s, those at 0 and 1 s hold
+        // no finite sample and the one at 2 s a quarter of its samples; they are left out.
+        for v in e.iter_mut().take(350) {
+            *v = Real::NAN;
+        }
+        let w = window_heights(&t, &e, 1.0, 2.0, 1.0).unwrap();
+        assert_eq!(w.first().map(|x| x.start), Some(3.0));
+        assert_eq!(w.len(), 2);
+        // The window at 3 s holds 1.5 periods of samples, over which the 5 mm second harmonic
+        // is not orthogonal to the first; `harmonic_fit` bounds that bias by about its
+        // amplitude over the number of periods (3 mm); measured: 0.1 mm.
+        assert!((w[0].height - 0.05).abs() < 5e-4, "{:?}", w[0]);
     }
 }
