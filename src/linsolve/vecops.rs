@@ -116,7 +116,7 @@ pub fn copy(x: &[f64], y: &mut [f64]) {
 /// Entries per task of [`first_non_finite`].
 const SCAN_CHUNK: usize = 8192;
 
-/// Index and value of the first non-finite entry of `x`, if any. Blocks of [`SCAN_CHUNK`]
+/// Index and value of the first non-finite entry of `x`, if any. Blocks of 8,192 (`SCAN_CHUNK`)
 /// entries are checked in parallel without a branch per entry (the check vectorises), and only
 /// a block that holds a non-finite entry is searched for the first one.
 pub fn first_non_finite(x: &[f64]) -> Option<(usize, f64)> {
