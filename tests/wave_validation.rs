@@ -304,6 +304,8 @@ fn the_height_in_time_shows_a_modulated_train_and_not_a_steady_one() {
         let s = write_wave_train_report(&case, &dir.join("probes.csv"), &dir).unwrap();
         let report = std::fs::read_to_string(&s.report).unwrap();
         assert!(report.contains("## The height in time"));
+        assert!(report.contains("![height in time](height_in_time.png)"));
+        assert!(dir.join("height_in_time.png").is_file());
         for (g, r) in &s.gauges {
             let Some(r) = r else { continue };
             if r.window_heights.len() < 6 {

@@ -33,7 +33,7 @@
 //!   current) at its crest or trough phase. The dynamic pressure of the run is Eq. 28 with the
 //!   gauge's elevation at that row: `p - rho g (eta - z)`.
 
-use super::plot::{draw_png, Chart, Curve, Style};
+use super::plot::{draw_png, Area, Chart, Curve, Style};
 use super::report::ProbeTable;
 use super::ValidationError;
 use crate::case::{Case, CaseProbe};
@@ -646,6 +646,72 @@ pub fn write_wave_train_report(
     Ok(summary)
 }
 
+/// `height_in_time.png`: the first three gauges' window heights ([`GaugeResult::window_heights`])
+/// at their windows' middles against the target and its 5 % band; nothing without windows.
+fn draw_height_in_time(s: &WaveTrainSummary, out_dir: &Path) -> Result<(), ValidationError> {
+    let h = s.setup.maker.height;
+    let half = 0.5 * HEIGHT_WINDOW_PERIODS * s.setup.maker.period();
+    let series: Vec<(String, Vec<Real>, Vec<Real>)> = s
+        .gauges
+        .iter()
+        .filter_map(|(g, r)| {
+            let w = &r.as_ref()?.window_heights;
+            (!w.is_empty()).then(|| {
+                (
+                    format!("{} (x = {} m)", g.name, g.x),
+                    w.iter().map(|w| w.start + half).collect(),
+                    w.iter().map(|w| w.height).collect(),
+                )
+            })
+        })
+        .take(3)
+        .collect();
+    let Some((first, last)) = series.iter().flat_map(|(_, t, _)| t.iter().copied()).fold(
+        None,
+        |acc: Option<(Real, Real)>, t| match acc {
+            None => Some((t, t)),
+            Some((a, b)) => Some((a.min(t), b.max(t))),
+        },
+    ) else {
+        return Ok(());
+    };
+    let span = [first - half, last + half];
+    let (target, lower, upper) = ([h, h], [0.95 * h, 0.95 * h], [1.05 * h, 1.05 * h]);
+    let styles = [Style::Simulated, Style::Points, Style::OtherMeasured];
+    let mut curves = vec![Curve {
+        label: format!("target H = {h} m"),
+        t: &span,
+        v: &target,
+        style: Style::Measured,
+    }];
+    for ((label, t, v), style) in series.iter().zip(styles) {
+        curves.push(Curve {
+            label: label.clone(),
+            t,
+            v,
+            style,
+        });
+    }
+    draw_png(
+        &out_dir.join("height_in_time.png"),
+        &Chart {
+            title: format!(
+                "first-harmonic height over {HEIGHT_WINDOW_PERIODS}-period windows, at their middles"
+            ),
+            x_label: "t (s)".into(),
+            y_label: "H (m)".into(),
+            x_range: None,
+            curves,
+            area: Some(Area {
+                label: "target +- 5 %".into(),
+                t: &span,
+                lower: &lower,
+                upper: &upper,
+            }),
+        },
+    )
+}
+
 fn draw_plots(
     s: &WaveTrainSummary,
     table: &ProbeTable,
@@ -686,6 +752,7 @@ fn draw_plots(
             },
         )?;
     }
+    draw_height_in_time(s, out_dir)?;
     if let Ok((crest, trough)) = &s.profiles {
         let pick = |p: &ProfileResult, which: usize| -> [Vec<Real>; 3] {
             let pts = match which {
@@ -822,6 +889,13 @@ fn height_in_time(o: &mut String, s: &WaveTrainSummary) {
         );
     }
     let _ = writeln!(o);
+    let drawn = s
+        .gauges
+        .iter()
+        .any(|(_, r)| r.as_ref().is_some_and(|r| !r.window_heights.is_empty()));
+    if drawn {
+        let _ = writeln!(o, "![height in time](height_in_time.png)\n");
+    }
 }
 
 fn markdown(s: &WaveTrainSummary, probes_csv: &Path, table: &ProbeTable) -> String {
