@@ -675,7 +675,12 @@ fn draw_height_in_time(s: &WaveTrainSummary, out_dir: &Path) -> Result<(), Valid
     ) else {
         return Ok(());
     };
-    let span = [first - half, last + half];
+    // The legend sits in the upper right corner: the range runs on past the last window by
+    // two fifths of the windows' span, so that it covers no window.
+    let span = [
+        first - half,
+        last + half + 0.4 * (last - first + 2.0 * half),
+    ];
     let (target, lower, upper) = ([h, h], [0.95 * h, 0.95 * h], [1.05 * h, 1.05 * h]);
     let styles = [Style::Simulated, Style::Points, Style::OtherMeasured];
     let mut curves = vec![Curve {
@@ -700,7 +705,7 @@ fn draw_height_in_time(s: &WaveTrainSummary, out_dir: &Path) -> Result<(), Valid
             ),
             x_label: "t (s)".into(),
             y_label: "H (m)".into(),
-            x_range: None,
+            x_range: Some((span[0], span[1])),
             curves,
             area: Some(Area {
                 label: "target +- 5 %".into(),
