@@ -331,8 +331,10 @@ fn the_height_in_time_shows_a_modulated_train_and_not_a_steady_one() {
     let modulated: Vec<_> = spans.iter().filter(|s| s.0 == "modulated").collect();
     assert!(steady.len() >= 3 && modulated.len() == steady.len());
     for (_, name, lo, hi, whole) in steady {
-        // A periodic record: every window of whole periods reads the same height, to the
-        // sampling's quadrature error (1e-4 of it, `waves::analysis`'s tests).
+        // A periodic record: every window of whole periods reads the same height but for the
+        // sampling (two periods of 0.9951 s are no whole number of 5 ms samples, so the
+        // harmonics are not exactly orthogonal over the window): measured, 2.3e-4 of it at
+        // most.
         assert!(hi - lo < 1e-3 * whole, "{name}: {lo} to {hi}");
     }
     for (_, name, lo, hi, _) in modulated {

@@ -657,10 +657,9 @@ mod tests {
         assert_eq!(w.len(), 9);
         assert!((w[8].start - 8.0).abs() < 1e-12);
         for x in &w {
-            // Over whole periods of a sampled record the second harmonic leaves the first's fit
-            // to round-off and the sampling's quadrature error (201 samples a window, the end
-            // sample counted twice over the period: about 1e-4 of the height).
-            assert!((x.height - 0.05).abs() < 1e-5, "{x:?}");
+            // 200 samples over two whole periods: the sampled harmonics are orthogonal, so the
+            // second leaves the first's fit exact but for round-off.
+            assert!((x.height - 0.05).abs() < 1e-12, "{x:?}");
         }
     }
 
@@ -668,8 +667,8 @@ mod tests {
     fn window_heights_follow_a_slow_modulation() {
         // Height 0.05 m +- 20 % over 8 s. A window of two 1 s periods reads twice the mean of
         // the amplitude over it; what else the fit takes up (the modulated harmonics' leakage
-        // into the first's fit) is of the order of the modulation's change over a period times
-        // the harmonics' orthogonality defect, measured here under 0.3 % of the height.
+        // into the first's fit) is of the order of the modulation's change over a window, a
+        // tenth of the amplitude, times a few per cent: measured, at most 0.19 % of the height.
         let a = |t: Real| 0.025 * (1.0 + 0.2 * (2.0 * PI * t / 8.0).sin());
         let (t, e) = modulated(1.0, a, 16.0);
         let w = window_heights(&t, &e, 1.0, 2.0, 1.0).unwrap();
