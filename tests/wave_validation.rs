@@ -322,7 +322,20 @@ fn the_height_in_time_shows_a_modulated_train_and_not_a_steady_one() {
             for (k, w) in r.window_heights.iter().enumerate() {
                 assert!((w.start - (first + k as f64 * t_wave)).abs() < 1e-9);
             }
-            assert!(report.contains(&format!("| {} | {} | {lo:.4} |", g.name, h.len())));
+            let row = report
+                .lines()
+                .find(|l| l.starts_with(&format!("| {} | {} | {lo:.4} |", g.name, h.len())))
+                .unwrap_or_else(|| panic!("{tag}: no height-in-time row for {}", g.name));
+            // The share of windows within the target's 5 %: the stream-function wave of the
+            // target height has its first harmonic within 0.6 % of it (measured 0.9947-0.9950 H,
+            // the higher harmonics holding the rest), so every steady window is within;
+            // modulated by +-12 %, some are and some are not.
+            let within = row.rsplit('|').nth(1).unwrap().trim();
+            if depth == 0.0 {
+                assert_eq!(within, "100 %", "{}", g.name);
+            } else {
+                assert!(within != "100 %" && within != "0 %", "{}: {within}", g.name);
+            }
             spans.push((tag, g.name.clone(), lo, hi, r.harmonic_height));
         }
         let _ = std::fs::remove_dir_all(&dir);
