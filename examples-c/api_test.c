@@ -314,6 +314,8 @@ static MdbcSolver *test_constructor(const MdbcParams *good, MdbcGeometry *g) {
     BAD_PARAM(free_surface_connected, -1, MDBC_STATUS_INVALID_ARGUMENT);
     BAD_PARAM(free_surface_depth, -0.5, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(free_surface_depth, NAN, MDBC_STATUS_INVALID_PARAMETER);
+    BAD_PARAM(shift_pairing_coefficient, -0.2, MDBC_STATUS_INVALID_PARAMETER);
+    BAD_PARAM(shift_pairing_coefficient, INFINITY, MDBC_STATUS_INVALID_PARAMETER);
 #undef BAD_PARAM
 
     /* Fluid outside the walls: a geometry error. */

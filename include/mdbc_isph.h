@@ -525,6 +525,11 @@ typedef struct MdbcParams {
    * the pressure `rho g (H - y)`.
    */
   double free_surface_depth;
+  /**
+   * Anti-pairing coefficient `R` of the shifting, at least 0 (see the Rust
+   * `Parameters::shift_pairing_coefficient`). Default 0: off.
+   */
+  double shift_pairing_coefficient;
 } MdbcParams;
 
 /**

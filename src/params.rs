@@ -107,6 +107,16 @@ pub struct Parameters {
     pub shift_velocity_coefficient: Real,
     /// Largest shift per step, as a fraction of `dx`. Default 0.05.
     pub shift_max_fraction: Real,
+    /// Anti-pairing coefficient `R` of the shifting (Lind et al. 2012): each neighbour's part of
+    /// the concentration gradient is weighted by `1 + R (W(r_ij) / W(dx))^4`, so particles
+    /// closer than `dx` push each other apart harder. Default 0 (off). In a 6 m flume of the
+    /// H = 0.05 m wave train at dx = 25 mm, R = 0.2 leaves under 2 % of the particles within
+    /// 0.7 dx of a neighbour against 23 %, but the wave loses 13-18 % of its height and is no
+    /// steadier, and the dam break's pressures are worse at every sensor (docs/VALIDATION.md,
+    /// "The shifting's anti-pairing term"); the shipped cases keep 0. At least 0; checkpoints
+    /// written before this field existed load with 0, the step they ran with.
+    #[serde(default)]
+    pub shift_pairing_coefficient: Real,
     /// Carry the velocity along with the shift by a first-order Taylor step, `v += (grad v) dr`
     /// (Lind et al. 2012; the step the paper takes after Eq. 9). Default true. Without it the
     /// shifted particle keeps its velocity: the dam break's far-wall pressure noise at dx = 5 mm
@@ -364,6 +374,7 @@ impl Default for Parameters {
             shift_coefficient: 0.0,
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
+            shift_pairing_coefficient: 0.0,
             shift_velocity_correction: true,
             c_cut_beta: 0.1,
             c_cut: true,
@@ -508,6 +519,7 @@ impl Parameters {
             self.shift_velocity_coefficient,
         )?;
         nonneg("shift_max_fraction", self.shift_max_fraction)?;
+        nonneg("shift_pairing_coefficient", self.shift_pairing_coefficient)?;
         pos("c_cut_beta", self.c_cut_beta)?;
         if !(self.edge_velocity_fill.is_finite() && (0.0..=1.0).contains(&self.edge_velocity_fill))
         {

@@ -1334,6 +1334,8 @@ impl Solver {
                 dt,
                 prm.shift_max_fraction * prm.dx,
                 volume,
+                prm.shift_pairing_coefficient,
+                prm.dx,
             );
             let grad_v: Option<Vec<Matrix>> = prm.shift_velocity_correction.then(|| {
                 crate::pool::par_range(nf)

@@ -348,6 +348,16 @@ fn params_defaults_and_validation() {
             "free_surface_depth",
         ),
         (
+            Box::new(|p| p.shift_pairing_coefficient = -0.2),
+            MdbcStatus::InvalidParameter,
+            "shift_pairing_coefficient",
+        ),
+        (
+            Box::new(|p| p.shift_pairing_coefficient = f64::INFINITY),
+            MdbcStatus::InvalidParameter,
+            "shift_pairing_coefficient",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

@@ -110,6 +110,7 @@ module mdbc_isph
     integer(c_int32_t) :: log_law_wall_shear
     integer(c_int32_t) :: free_surface_connected
     real(c_double) :: free_surface_depth
+    real(c_double) :: shift_pairing_coefficient
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

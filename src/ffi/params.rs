@@ -172,6 +172,9 @@ pub struct MdbcParams {
     /// `Parameters::free_surface_depth`). Default 0: `p = 0` (Eq. 22-23); 0.5 gives still water
     /// the pressure `rho g (H - y)`.
     pub free_surface_depth: f64,
+    /// Anti-pairing coefficient `R` of the shifting, at least 0 (see the Rust
+    /// `Parameters::shift_pairing_coefficient`). Default 0: off.
+    pub shift_pairing_coefficient: f64,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -254,6 +257,7 @@ impl From<&Parameters> for MdbcParams {
             log_law_wall_shear: p.log_law_wall_shear.into(),
             free_surface_connected: p.free_surface_connected.into(),
             free_surface_depth: p.free_surface_depth,
+            shift_pairing_coefficient: p.shift_pairing_coefficient,
         }
     }
 }
@@ -360,6 +364,7 @@ impl MdbcParams {
                 "params.free_surface_connected",
             )?,
             free_surface_depth: self.free_surface_depth,
+            shift_pairing_coefficient: self.shift_pairing_coefficient,
             ..Parameters::default()
         };
         p.validate()
