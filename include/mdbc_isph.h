@@ -586,6 +586,40 @@ typedef struct MdbcStepReport {
    * (`remove_escaped_fluid`).
    */
   int64_t n_removed;
+  /**
+   * Kinetic energy of the fluid after the step, in J per metre of width.
+   */
+  double kinetic_energy;
+  /**
+   * Potential energy of the fluid after the step (zero at the origin), in J/m.
+   */
+  double potential_energy;
+  /**
+   * Change of the fluid's kinetic plus potential energy from the step's start through the
+   * corrector and the position update (pressure, viscosity, gravity), in J/m.
+   */
+  double energy_change_corrector;
+  /**
+   * Change of the fluid's kinetic energy by the wall guard, in J/m.
+   */
+  double energy_change_wall_guard;
+  /**
+   * Change of the fluid's kinetic energy by the particle collisions, in J/m.
+   */
+  double energy_change_collisions;
+  /**
+   * Change of the fluid's kinetic energy in the damping zone, in J/m.
+   */
+  double energy_change_damping;
+  /**
+   * Change of the fluid's kinetic plus potential energy by the shifting, in J/m.
+   */
+  double energy_change_shifting;
+  /**
+   * Change of the fluid's kinetic plus potential energy by the removal of escaped
+   * particles, in J/m. The changes sum to the step's change of the fluid's energy.
+   */
+  double energy_change_removed;
 } MdbcStepReport;
 
 /**

@@ -127,6 +127,47 @@ pub struct StepReport {
     /// Fluid particles removed this step because they left the domain
     /// (`Parameters::remove_escaped_fluid`).
     pub n_removed: usize,
+    /// Kinetic energy of the fluid after the step, `sum m |v|^2 / 2` with `m = rho dx^2`, in J
+    /// per metre of width.
+    pub kinetic_energy: Real,
+    /// Potential energy of the fluid after the step, `-sum m g . r` (zero at the origin), in J/m.
+    pub potential_energy: Real,
+    /// Change of the fluid's kinetic plus potential energy, in J/m, from the step's start
+    /// through the predictor, the PPE, the corrector and the position update: the work of the
+    /// pressure (a moving wall's work on the water enters here), of viscosity and, as kinetic
+    /// against potential energy, of gravity.
+    pub energy_change_corrector: Real,
+    /// Change of the fluid's kinetic energy by the wall guard this step, in J/m.
+    pub energy_change_wall_guard: Real,
+    /// Change of the fluid's kinetic energy by the particle collisions this step, in J/m (at
+    /// most zero for one colliding pair; they are inelastic).
+    pub energy_change_collisions: Real,
+    /// Change of the fluid's kinetic energy in the damping zone this step, in J/m (at most zero).
+    pub energy_change_damping: Real,
+    /// Change of the fluid's kinetic plus potential energy by the shifting this step (the moved
+    /// positions and, with the Taylor step, the carried velocities), in J/m.
+    pub energy_change_shifting: Real,
+    /// Change of the fluid's kinetic plus potential energy by the removal of escaped particles
+    /// this step, in J/m. The changes sum to the difference of `kinetic_energy +
+    /// potential_energy` between two steps, up to round-off.
+    pub energy_change_removed: Real,
+}
+
+/// Kinetic and potential energy, in J/m, of particles of mass `m` (per metre of width) at
+/// `position` with `velocity` under `gravity`. Summed in order, so the same on any number of
+/// threads.
+fn mechanical_energy(
+    position: &[Vector],
+    velocity: &[Vector],
+    gravity: Vector,
+    m: Real,
+) -> (Real, Real) {
+    position
+        .iter()
+        .zip(velocity)
+        .fold((0.0, 0.0), |(k, p), (r, v)| {
+            (k + 0.5 * m * v.norm_squared(), p - m * gravity.dot(r))
+        })
 }
 
 /// Fields of the fluid and dummy particles, in original order (by id).
@@ -1224,6 +1265,14 @@ impl Solver {
         corrector::advance_positions(&mut particles.position[..nf], &v_new, &v_old, dt);
         particles.velocity[..nf].copy_from_slice(&v_new);
         particles.velocity[nf..].copy_from_slice(&v_dummy);
+        // The energy budget of the step's stages ([`StepReport::energy_change_corrector`] on).
+        let mass = prm.rho * volume;
+        let energy = |p: &Particles| {
+            let (k, u) = mechanical_energy(&p.position[..nf], &p.velocity[..nf], prm.gravity, mass);
+            k + u
+        };
+        let e_start = energy(&self.particles);
+        let e_corrected = energy(&particles);
 
         // 10b. Wall guard: a fluid particle closer to a wall than 0.4 dx (a particle at rest sits at
         // dx / 2, so a guard at exactly dx / 2 would act on still water) and still
@@ -1254,6 +1303,8 @@ impl Solver {
                 }
             }
         }
+
+        let e_guarded = energy(&particles);
 
         // 10c. Particle collisions (as in MPS, Lee et al. 2011): two fluid particles closer than
         // `collision_distance` spacings that still approach each other lose the approaching part
@@ -1298,6 +1349,8 @@ impl Solver {
             }
         }
 
+        let e_collided = energy(&particles);
+
         // 10d. Damping zone (Eq. 27), as a rate: f^(dt / reference_dt) per step.
         if prm.damping_zone_start != prm.damping_zone_end {
             let (a, b) = (prm.damping_zone_start, prm.damping_zone_end);
@@ -1313,6 +1366,7 @@ impl Solver {
             }
         }
 
+        let e_damped = energy(&particles);
         times.corrector += lap.split();
 
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface; the velocity
@@ -1355,6 +1409,7 @@ impl Solver {
             shifting::apply(pos, vel, grad_v.as_deref(), &dr);
         }
 
+        let e_shifted = energy(&particles);
         times.shifting += lap.split();
 
         // 12. Moving walls.
@@ -1440,6 +1495,12 @@ impl Solver {
             particles.retain_fluid(&keep);
         }
         let nf = particles.n_fluid;
+        let (kinetic_energy, potential_energy) = mechanical_energy(
+            &particles.position[..nf],
+            &particles.velocity[..nf],
+            prm.gravity,
+            mass,
+        );
         let report = StepReport {
             time: time + dt,
             dt,
@@ -1453,6 +1514,14 @@ impl Solver {
             n_wall_guarded: guarded,
             n_collisions: collided,
             n_removed: escaped.len(),
+            kinetic_energy,
+            potential_energy,
+            energy_change_corrector: e_corrected - e_start,
+            energy_change_wall_guard: e_guarded - e_corrected,
+            energy_change_collisions: e_collided - e_guarded,
+            energy_change_damping: e_damped - e_collided,
+            energy_change_shifting: e_shifted - e_damped,
+            energy_change_removed: kinetic_energy + potential_energy - e_shifted,
         };
         times.other += lap.split();
         Ok((particles, report, v_max, a_max))

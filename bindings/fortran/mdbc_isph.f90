@@ -127,6 +127,14 @@ module mdbc_isph
     integer(c_int64_t) :: n_wall_guarded
     integer(c_int64_t) :: n_collisions
     integer(c_int64_t) :: n_removed
+    real(c_double) :: kinetic_energy
+    real(c_double) :: potential_energy
+    real(c_double) :: energy_change_corrector
+    real(c_double) :: energy_change_wall_guard
+    real(c_double) :: energy_change_collisions
+    real(c_double) :: energy_change_damping
+    real(c_double) :: energy_change_shifting
+    real(c_double) :: energy_change_removed
   end type mdbc_step_report_t
 
   !> A piston wave maker for regular waves (MdbcPiston), filled by mdbc_piston_init.

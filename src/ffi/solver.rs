@@ -44,6 +44,24 @@ pub struct MdbcStepReport {
     /// Fluid particles removed this step because they left the domain
     /// (`remove_escaped_fluid`).
     pub n_removed: i64,
+    /// Kinetic energy of the fluid after the step, in J per metre of width.
+    pub kinetic_energy: f64,
+    /// Potential energy of the fluid after the step (zero at the origin), in J/m.
+    pub potential_energy: f64,
+    /// Change of the fluid's kinetic plus potential energy from the step's start through the
+    /// corrector and the position update (pressure, viscosity, gravity), in J/m.
+    pub energy_change_corrector: f64,
+    /// Change of the fluid's kinetic energy by the wall guard, in J/m.
+    pub energy_change_wall_guard: f64,
+    /// Change of the fluid's kinetic energy by the particle collisions, in J/m.
+    pub energy_change_collisions: f64,
+    /// Change of the fluid's kinetic energy in the damping zone, in J/m.
+    pub energy_change_damping: f64,
+    /// Change of the fluid's kinetic plus potential energy by the shifting, in J/m.
+    pub energy_change_shifting: f64,
+    /// Change of the fluid's kinetic plus potential energy by the removal of escaped
+    /// particles, in J/m. The changes sum to the step's change of the fluid's energy.
+    pub energy_change_removed: f64,
 }
 
 fn c_i64(n: impl TryInto<i64>) -> i64 {
@@ -65,6 +83,14 @@ impl From<&StepReport> for MdbcStepReport {
             n_wall_guarded: c_i64(r.n_wall_guarded),
             n_collisions: c_i64(r.n_collisions),
             n_removed: c_i64(r.n_removed),
+            kinetic_energy: r.kinetic_energy,
+            potential_energy: r.potential_energy,
+            energy_change_corrector: r.energy_change_corrector,
+            energy_change_wall_guard: r.energy_change_wall_guard,
+            energy_change_collisions: r.energy_change_collisions,
+            energy_change_damping: r.energy_change_damping,
+            energy_change_shifting: r.energy_change_shifting,
+            energy_change_removed: r.energy_change_removed,
         }
     }
 }
