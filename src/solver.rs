@@ -417,6 +417,20 @@ impl Solver {
         &self.params
     }
 
+    /// Kinetic and potential energy of the fluid now, in J per metre of width (as
+    /// [`StepReport::kinetic_energy`] and [`StepReport::potential_energy`]).
+    pub fn fluid_energy(&self) -> (Real, Real) {
+        let nf = self.particles.n_fluid;
+        let p = &self.particles;
+        let mass = self.params.rho * self.params.dx * self.params.dx;
+        mechanical_energy(
+            &p.position[..nf],
+            &p.velocity[..nf],
+            self.params.gravity,
+            mass,
+        )
+    }
+
     /// Simulated time in s.
     pub fn time(&self) -> Real {
         self.time

@@ -83,3 +83,48 @@ fn the_dam_breaks_budget_closes_and_the_collapse_keeps_its_energy() {
         last.kinetic_energy
     );
 }
+
+/// `energy.csv` of a case run: its first row holds the column's hand-computed potential energy
+/// and no kinetic energy, and in every row the stage changes since t = 0 add up to the change
+/// of the fluid's energy, as the steps' budgets do.
+#[test]
+fn a_runs_energy_log_starts_at_rest_and_closes_its_budget() {
+    use mdbc_isph::case::run::{Run, ENERGY_FILE};
+    use mdbc_isph::case::{Case, Override};
+    let cases = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases");
+    let (case, text) = Case::load(
+        &cases.join("dambreak_lobovsky.toml"),
+        &[
+            Override::new("parameters.dx", "0.02"),
+            Override::new("t_end", "0.3"),
+        ],
+    )
+    .unwrap();
+    let out = std::env::temp_dir().join(format!("mdbc_isph_test_energy_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let outcome = Run::start(&case, &text, &out).unwrap().run(|_| {}).unwrap();
+    assert_eq!(outcome.failure, None);
+    let log = std::fs::read_to_string(out.join(ENERGY_FILE)).unwrap();
+    let mut lines = log.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,kinetic,potential,corrector,wall_guard,collisions,damping,shifting,removed")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // A row at t = 0 and one after every step (the case has no probe interval) to 0.3 s.
+    assert!(rows.len() > 50, "{}", rows.len());
+    let first = &rows[0];
+    assert_eq!((first[0], first[1]), (0.0, 0.0));
+    // 264.87 J/m: see the test above.
+    assert!((first[2] - 264.87).abs() < 1e-9 * 264.87, "{}", first[2]);
+    assert!(first[3..].iter().all(|&c| c == 0.0));
+    for r in &rows {
+        let gap = r[1] + r[2] - first[2] - r[3..].iter().sum::<f64>();
+        // The per-step identity's round-off (1e-11 of the total, above) over at most 2,000
+        // steps, and the rows' 17 significant digits.
+        assert!(gap.abs() < 1e-8 * first[2], "t = {}: gap {gap:e}", r[0]);
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

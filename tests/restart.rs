@@ -231,7 +231,7 @@ fn files_of(dir: &Path) -> Vec<String> {
 /// Probe log, collection and every frame are byte-identical; the final checkpoints hold
 /// bit-identical solver states.
 fn assert_same_outputs(a: &Path, b: &Path) {
-    for f in ["probes.csv", "frames.pvd"] {
+    for f in ["probes.csv", "energy.csv", "frames.pvd"] {
         assert_eq!(
             fs::read(a.join(f)).unwrap(),
             fs::read(b.join(f)).unwrap(),

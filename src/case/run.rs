@@ -5,6 +5,11 @@
 //! - `probes.csv`: `t` in s, then one column per probe named as in the case, SI units, `nan`
 //!   where a probe is dry; one row at t = 0 and one after every step (or every
 //!   `output.probe_interval`), appended and handed to the operating system row by row;
+//! - `energy.csv`, with a row at each probe row's time: `t`, the fluid's `kinetic` and
+//!   `potential` energy then, and the changes of their sum since t = 0 by each stage of the
+//!   step (`corrector`, `wall_guard`, `collisions`, `damping`, `shifting`, `removed`: the
+//!   sums of [`StepReport`]'s `energy_change_*`), all in J per metre of width; written as
+//!   `probes.csv` is;
 //! - particle frames every `output.frame_interval`, the first at t = 0 and the last at the end:
 //!   VTK `frame_NNNNNN.vtp` and `frames.pvd`, written atomically, or, with `output.format =
 //!   "hdf5"` (the `hdf5` feature), all frames and the probe series in `run.h5`;
@@ -14,8 +19,8 @@
 //! - `summary.json`: particle counts, steps, wall-clock time, PPE iterations, the exact
 //!   parameters, the version, and whether the run completed.
 //!
-//! A resumed run ([`Run::resume`]) reads the latest checkpoint, cuts `probes.csv` back to the
-//! rows written before it, forgets the frames written after it and goes on; with the same
+//! A resumed run ([`Run::resume`]) reads the latest checkpoint, cuts `probes.csv` and
+//! `energy.csv` back to the rows written before it, forgets the frames written after it and goes on; with the same
 //! number of threads it writes exactly what the uninterrupted run would have written.
 //!
 //! Steps land on frame times (and on `t_end`) without perturbing the adaptive step more than
@@ -38,6 +43,11 @@ use std::time::Instant;
 
 /// The probe log's file name.
 pub const PROBES_FILE: &str = "probes.csv";
+/// The energy log's file name.
+pub const ENERGY_FILE: &str = "energy.csv";
+/// The energy log's header line (without its line break).
+const ENERGY_HEADER: &str =
+    "t,kinetic,potential,corrector,wall_guard,collisions,damping,shifting,removed";
 /// The summary's file name.
 pub const SUMMARY_FILE: &str = "summary.json";
 /// The file name of the case as run.
@@ -130,6 +140,11 @@ struct Book {
     /// Fluid particles removed for leaving the domain (`remove_escaped_fluid`).
     #[serde(default)]
     fluid_removed: u64,
+    /// The fluid's energy changes since t = 0 by stage, in J/m: corrector, wall guard,
+    /// collisions, damping zone, shifting, removal (zero in checkpoints written before the
+    /// energy log existed: the log of such a run counts from its resumption).
+    #[serde(default)]
+    energy_changes: [Real; 6],
 }
 
 /// A run of a case in an output directory.
@@ -140,6 +155,7 @@ pub struct Run {
     out: PathBuf,
     frames: Frames,
     probe_log: File,
+    energy_log: File,
     book: Book,
     started: Instant,
     session_start: Real,
@@ -443,6 +459,12 @@ impl Run {
         probe_log
             .write_all(format!("{}\n", probe_header(&probes)).as_bytes())
             .map_err(|e| output_error(&log_path, "write", e))?;
+        let energy_path = out.join(ENERGY_FILE);
+        let mut energy_log =
+            File::create(&energy_path).map_err(|e| output_error(&energy_path, "create", e))?;
+        energy_log
+            .write_all(format!("{ENERGY_HEADER}\n").as_bytes())
+            .map_err(|e| output_error(&energy_path, "write", e))?;
         let mut run = Run {
             book: Book {
                 case: case.resume_key(),
@@ -455,6 +477,7 @@ impl Run {
             out: out.to_path_buf(),
             frames,
             probe_log,
+            energy_log,
             started: Instant::now(),
             session_steps: 0,
             last_report: None,
@@ -564,6 +587,25 @@ impl Run {
             .open(&log_path)
             .map_err(|e| output_error(&log_path, "open", e))?;
 
+        // The energy log likewise; a run begun before the log existed starts one here.
+        let energy_path = out.join(ENERGY_FILE);
+        let mut kept = format!("{ENERGY_HEADER}\n");
+        if let Ok(text) = fs::read_to_string(&energy_path) {
+            let mut lines = text.split_inclusive('\n');
+            if lines.next().is_some_and(|h| h.trim_end() == ENERGY_HEADER) {
+                kept.extend(
+                    lines
+                        .take(book.probe_rows as usize)
+                        .filter(|l| l.ends_with('\n')),
+                );
+            }
+        }
+        output::write_atomic(&energy_path, kept.as_bytes())?;
+        let energy_log = OpenOptions::new()
+            .append(true)
+            .open(&energy_path)
+            .map_err(|e| output_error(&energy_path, "open", e))?;
+
         // Frames written after the checkpoint are forgotten (and their files removed, so the
         // directory never holds frames of two histories), and so are the temporary files of
         // writes that a crash interrupted.
@@ -609,6 +651,7 @@ impl Run {
             out: out.to_path_buf(),
             frames,
             probe_log,
+            energy_log,
             book,
             started: Instant::now(),
             session_steps: 0,
@@ -658,6 +701,17 @@ impl Run {
         line.push('\n');
         let path = self.out.join(PROBES_FILE);
         self.probe_log
+            .write_all(line.as_bytes())
+            .map_err(|e| output_error(&path, "write", e))?;
+        let (kinetic, potential) = self.solver.fluid_energy();
+        let mut line = output::csv::format_value(self.solver.time());
+        for v in [kinetic, potential].iter().chain(&self.book.energy_changes) {
+            line.push(',');
+            line.push_str(&output::csv::format_value(*v));
+        }
+        line.push('\n');
+        let path = self.out.join(ENERGY_FILE);
+        self.energy_log
             .write_all(line.as_bytes())
             .map_err(|e| output_error(&path, "write", e))?;
         self.book.probe_rows += 1;
@@ -729,6 +783,17 @@ impl Run {
         self.book.iterations_max = self.book.iterations_max.max(r.ppe_iterations as u64);
         self.book.last_dt = Some(r.dt);
         self.book.fluid_removed += r.n_removed as u64;
+        let changes = [
+            r.energy_change_corrector,
+            r.energy_change_wall_guard,
+            r.energy_change_collisions,
+            r.energy_change_damping,
+            r.energy_change_shifting,
+            r.energy_change_removed,
+        ];
+        for (total, c) in self.book.energy_changes.iter_mut().zip(changes) {
+            *total += c;
+        }
         self.last_report = Some(r);
         let time = self.solver.time();
         let o = &self.case.output;
