@@ -316,6 +316,7 @@ static MdbcSolver *test_constructor(const MdbcParams *good, MdbcGeometry *g) {
     BAD_PARAM(free_surface_depth, NAN, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(shift_pairing_coefficient, -0.2, MDBC_STATUS_INVALID_PARAMETER);
     BAD_PARAM(shift_pairing_coefficient, INFINITY, MDBC_STATUS_INVALID_PARAMETER);
+    BAD_PARAM(pressure_gradient, 2, MDBC_STATUS_INVALID_ARGUMENT);
 #undef BAD_PARAM
 
     /* Fluid outside the walls: a geometry error. */

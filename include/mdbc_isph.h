@@ -278,6 +278,31 @@ typedef int32_t MdbcTurbulence;
 #endif // __cplusplus
 
 /**
+ * Values of `MdbcParams::pressure_gradient`.
+ */
+enum MdbcPressureGradient
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The corrected difference form of Eq. 3 (the paper's).
+   */
+  MDBC_PRESSURE_GRADIENT_CORRECTED = 0,
+  /**
+   * The symmetric form `sum_j V (p_i + p_j) grad W_ij`.
+   */
+  MDBC_PRESSURE_GRADIENT_SYMMETRIC = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum MdbcPressureGradient MdbcPressureGradient;
+#else
+typedef int32_t MdbcPressureGradient;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * A geometry under construction (opaque). Create with `mdbc_geometry_new`, free with
  * `mdbc_geometry_free`. A solver copies what it needs: the geometry may be freed, changed or
  * reused once `mdbc_solver_new` or `mdbc_solver_set_geometry` has returned.
@@ -530,6 +555,11 @@ typedef struct MdbcParams {
    * `Parameters::shift_pairing_coefficient`). Default 0: off.
    */
   double shift_pairing_coefficient;
+  /**
+   * The corrector's pressure gradient, an `MdbcPressureGradient` (see the Rust
+   * `Parameters::pressure_gradient`). Default `MDBC_PRESSURE_GRADIENT_CORRECTED`.
+   */
+  int32_t pressure_gradient;
 } MdbcParams;
 
 /**

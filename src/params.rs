@@ -42,6 +42,23 @@ pub enum Turbulence {
     KEpsilon,
 }
 
+/// The pressure gradient of the corrector, `v^{n+1} = v* - (dt / rho) grad p` (Eq. 7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PressureGradient {
+    /// The paper's Eq. 3: `L_i sum_j V (p_j - p_i) grad W_ij`, first-order consistent (exact for
+    /// a linear pressure on any particle distribution) but not antisymmetric: it exerts no force
+    /// between two particles of equal pressure and does not conserve momentum or energy.
+    #[default]
+    Corrected,
+    /// The symmetric form `sum_j V (p_i + p_j) grad W_ij` (the gradient of SPH's conservative
+    /// momentum equation for equal masses and densities): pairwise antisymmetric, so it conserves
+    /// momentum and pushes particles apart where the pressure is positive, but not consistent
+    /// (its error is `p_i` times the kernel gradient's sum, which vanishes only on a regular
+    /// distribution with a full support).
+    Symmetric,
+}
+
 /// Every tunable of the solver, with SI units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -107,6 +124,19 @@ pub struct Parameters {
     pub shift_velocity_coefficient: Real,
     /// Largest shift per step, as a fraction of `dx`. Default 0.05.
     pub shift_max_fraction: Real,
+    /// The corrector's pressure gradient. Default [`PressureGradient::Corrected`] (the paper's
+    /// Eq. 3). In a 6 m flume of the H = 0.05 m wave train at dx = 25 mm the symmetric form cut
+    /// the energy the corrector stage puts into the water from 16 to 2.3 W/m and the
+    /// collisions' loss from 6.9 to 0.3 W/m, left no particle pair under 0.7 dx (nearest
+    /// neighbour 1.005 dx against 0.78) and steadied the wave's height (a standard deviation of
+    /// 2.0 mm over the windows against 4.8), but the wave is 9-13 % lower and loses height along
+    /// the flume, and still water does not stay still with it: the 1 m tank at dx = 20 mm
+    /// gains 0.5 J/m of kinetic energy in 1.5 s (0.19 m/s at most) as its particles rearrange
+    /// under the form's error at the walls and the surface (docs/VALIDATION.md, "Where the
+    /// wave's energy goes"). Checkpoints written before this field existed load with the
+    /// corrected form, the step they ran with.
+    #[serde(default)]
+    pub pressure_gradient: PressureGradient,
     /// Anti-pairing coefficient `R` of the shifting (Lind et al. 2012): each neighbour's part of
     /// the concentration gradient is weighted by `1 + R (W(r_ij) / W(dx))^4`, so particles
     /// closer than `dx` push each other apart harder. Default 0 (off). In a 6 m flume of the
@@ -375,6 +405,7 @@ impl Default for Parameters {
             shift_velocity_coefficient: 2.0,
             shift_max_fraction: 0.05,
             shift_pairing_coefficient: 0.0,
+            pressure_gradient: PressureGradient::Corrected,
             shift_velocity_correction: true,
             c_cut_beta: 0.1,
             c_cut: true,

@@ -1274,6 +1274,7 @@ impl Solver {
             prm.rho,
             volume,
             dt,
+            prm.pressure_gradient,
         );
         let v_old: Vec<Vector> = particles.velocity[..nf].to_vec();
         corrector::advance_positions(&mut particles.position[..nf], &v_new, &v_old, dt);

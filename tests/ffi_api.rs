@@ -358,6 +358,11 @@ fn params_defaults_and_validation() {
             "shift_pairing_coefficient",
         ),
         (
+            Box::new(|p| p.pressure_gradient = 2),
+            MdbcStatus::InvalidArgument,
+            "pressure_gradient",
+        ),
+        (
             Box::new(|p| {
                 p.time_stepping = MdbcTimeStepping::Fixed as i32;
                 p.fixed_dt = 0.0

@@ -57,6 +57,8 @@ module mdbc_isph
   integer(c_int32_t), parameter, public :: MDBC_PRECONDITIONER_AMG = 2
   integer(c_int32_t), parameter, public :: MDBC_TURBULENCE_LAMINAR = 0
   integer(c_int32_t), parameter, public :: MDBC_TURBULENCE_K_EPSILON = 1
+  integer(c_int32_t), parameter, public :: MDBC_PRESSURE_GRADIENT_CORRECTED = 0
+  integer(c_int32_t), parameter, public :: MDBC_PRESSURE_GRADIENT_SYMMETRIC = 1
 
   !> Every tunable of the solver (MdbcParams; the header documents each field and its default).
   !> Get the defaults from mdbc_default_params(), then change fields.
@@ -111,6 +113,7 @@ module mdbc_isph
     integer(c_int32_t) :: free_surface_connected
     real(c_double) :: free_surface_depth
     real(c_double) :: shift_pairing_coefficient
+    integer(c_int32_t) :: pressure_gradient
   end type mdbc_params_t
 
   !> What one step did (MdbcStepReport).

@@ -466,7 +466,7 @@ fn step_call(
 fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
     let v = real(u);
     let i = int(u);
-    match u.int_in_range(0..=50u8).unwrap_or(0) {
+    match u.int_in_range(0..=51u8).unwrap_or(0) {
         0 => p.dx = v,
         1 => p.h_over_dx = v,
         2 => p.n_layers = i,
@@ -517,6 +517,7 @@ fn set_param(u: &mut Unstructured, p: &mut MdbcParams) {
         47 => p.free_surface_connected = i,
         48 => p.free_surface_depth = v,
         49 => p.shift_pairing_coefficient = v,
+        50 => p.pressure_gradient = i,
         _ => *p = default_params(),
     }
     // A wide kernel makes every particle a neighbour of hundreds: slow steps, nothing new.

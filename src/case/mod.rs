@@ -39,7 +39,7 @@ pub mod run;
 
 use crate::geometry::{self, FluidRegion, FluidSide, Geometry, Wall, WallCondition, WallMotion};
 use crate::math::{Real, Vector};
-use crate::params::{Parameters, PpePreconditioner, TimeStepping, Turbulence};
+use crate::params::{Parameters, PpePreconditioner, PressureGradient, TimeStepping, Turbulence};
 use crate::probes::{Component, NamedProbe, Probe};
 use crate::solver::Solver;
 use serde::{Deserialize, Serialize};
@@ -137,6 +137,7 @@ pub struct CaseParameters {
     pub shift_velocity_coefficient: Real,
     pub shift_max_fraction: Real,
     pub shift_pairing_coefficient: Real,
+    pub pressure_gradient: PressureGradient,
     pub shift_velocity_correction: bool,
     pub c_cut_beta: Real,
     pub c_cut: bool,
@@ -203,6 +204,7 @@ impl CaseParameters {
             shift_velocity_coefficient,
             shift_max_fraction,
             shift_pairing_coefficient,
+            pressure_gradient,
             shift_velocity_correction,
             c_cut_beta,
             c_cut,
@@ -254,6 +256,7 @@ impl CaseParameters {
             shift_velocity_coefficient,
             shift_max_fraction,
             shift_pairing_coefficient,
+            pressure_gradient,
             shift_velocity_correction,
             c_cut_beta,
             c_cut,
@@ -342,6 +345,7 @@ impl CaseParameters {
             shift_velocity_coefficient: self.shift_velocity_coefficient,
             shift_max_fraction: self.shift_max_fraction,
             shift_pairing_coefficient: self.shift_pairing_coefficient,
+            pressure_gradient: self.pressure_gradient,
             shift_velocity_correction: self.shift_velocity_correction,
             c_cut_beta: self.c_cut_beta,
             c_cut: self.c_cut,

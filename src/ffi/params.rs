@@ -8,7 +8,7 @@
 use super::ptr::{bad_enum, flag, out};
 use super::status::{Failure, MdbcStatus};
 use crate::math::Vector;
-use crate::params::{Parameters, PpePreconditioner, TimeStepping, Turbulence};
+use crate::params::{Parameters, PpePreconditioner, PressureGradient, TimeStepping, Turbulence};
 
 /// Values of `MdbcParams::time_stepping`.
 #[repr(i32)]
@@ -30,6 +30,16 @@ pub enum MdbcPreconditioner {
     Ilu0 = 1,
     /// Smoothed-aggregation algebraic multigrid (one V-cycle per application).
     Amg = 2,
+}
+
+/// Values of `MdbcParams::pressure_gradient`.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MdbcPressureGradient {
+    /// The corrected difference form of Eq. 3 (the paper's).
+    Corrected = 0,
+    /// The symmetric form `sum_j V (p_i + p_j) grad W_ij`.
+    Symmetric = 1,
 }
 
 /// Values of `MdbcParams::turbulence`.
@@ -175,6 +185,9 @@ pub struct MdbcParams {
     /// Anti-pairing coefficient `R` of the shifting, at least 0 (see the Rust
     /// `Parameters::shift_pairing_coefficient`). Default 0: off.
     pub shift_pairing_coefficient: f64,
+    /// The corrector's pressure gradient, an `MdbcPressureGradient` (see the Rust
+    /// `Parameters::pressure_gradient`). Default `MDBC_PRESSURE_GRADIENT_CORRECTED`.
+    pub pressure_gradient: i32,
 }
 
 /// An `int32_t` field that holds a count, converted to `usize`; negative is out of range.
@@ -258,6 +271,10 @@ impl From<&Parameters> for MdbcParams {
             free_surface_connected: p.free_surface_connected.into(),
             free_surface_depth: p.free_surface_depth,
             shift_pairing_coefficient: p.shift_pairing_coefficient,
+            pressure_gradient: match p.pressure_gradient {
+                PressureGradient::Corrected => MdbcPressureGradient::Corrected,
+                PressureGradient::Symmetric => MdbcPressureGradient::Symmetric,
+            } as i32,
         }
     }
 }
@@ -292,6 +309,16 @@ impl MdbcParams {
                 ))
             }
         };
+        let pressure_gradient =
+            match self.pressure_gradient {
+                x if x == MdbcPressureGradient::Corrected as i32 => PressureGradient::Corrected,
+                x if x == MdbcPressureGradient::Symmetric as i32 => PressureGradient::Symmetric,
+                x => return Err(bad_enum(
+                    "params.pressure_gradient",
+                    x,
+                    "MDBC_PRESSURE_GRADIENT_CORRECTED (0) or MDBC_PRESSURE_GRADIENT_SYMMETRIC (1)",
+                )),
+            };
         let turbulence = match self.turbulence {
             x if x == MdbcTurbulence::Laminar as i32 => Turbulence::Laminar,
             x if x == MdbcTurbulence::KEpsilon as i32 => Turbulence::KEpsilon,
@@ -365,6 +392,7 @@ impl MdbcParams {
             )?,
             free_surface_depth: self.free_surface_depth,
             shift_pairing_coefficient: self.shift_pairing_coefficient,
+            pressure_gradient,
             ..Parameters::default()
         };
         p.validate()
