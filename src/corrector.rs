@@ -103,7 +103,7 @@ mod tests {
     /// (summed here from the kernel directly, not through the pair lists): `p_i` times the
     /// gradient's sum drops out by symmetry. The corrected form divides `M` out; the symmetric
     /// one keeps it, and at h = 1.3 dx `M` is 2.6 % under the identity, so the symmetric
-    /// gradient is that much weak (measured, and asserted, to tell the reading apart from a
+    /// gradient is that much too weak (measured, and asserted, to tell the reading apart from a
     /// wrong kernel sum).
     #[test]
     fn the_symmetric_gradient_of_a_linear_pressure_inside_a_lattice() {

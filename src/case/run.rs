@@ -20,8 +20,9 @@
 //!   parameters, the version, and whether the run completed.
 //!
 //! A resumed run ([`Run::resume`]) reads the latest checkpoint, cuts `probes.csv` and
-//! `energy.csv` back to the rows written before it, forgets the frames written after it and goes on; with the same
-//! number of threads it writes exactly what the uninterrupted run would have written.
+//! `energy.csv` back to the rows written before it, forgets the frames written after it and
+//! goes on; with the same number of threads it writes exactly what the uninterrupted run would
+//! have written.
 //!
 //! Steps land on frame times (and on `t_end`) without perturbing the adaptive step more than
 //! needed: when the next frame is within one step the step is shortened onto it; within two
