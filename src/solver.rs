@@ -1280,20 +1280,24 @@ impl Solver {
         corrector::advance_positions(&mut particles.position[..nf], &v_new, &v_old, dt);
         particles.velocity[..nf].copy_from_slice(&v_new);
         particles.velocity[nf..].copy_from_slice(&v_dummy);
-        // The energy budget of the step's stages ([`StepReport::energy_change_corrector`] on).
+        // The energy budget of the step's stages ([`StepReport::energy_change_corrector`] on):
+        // whole sums where positions change (the corrector, the shifting), and the kinetic
+        // energy each velocity-only stage takes from the particles it acts on.
         let mass = prm.rho * volume;
         let energy = |p: &Particles| {
-            let (k, u) = mechanical_energy(&p.position[..nf], &p.velocity[..nf], prm.gravity, mass);
-            k + u
+            mechanical_energy(&p.position[..nf], &p.velocity[..nf], prm.gravity, mass)
         };
-        let e_start = energy(&self.particles);
-        let e_corrected = energy(&particles);
+        let kinetic_change =
+            |old: &Vector, new: &Vector| 0.5 * mass * (new.norm_squared() - old.norm_squared());
+        let (k_start, u_start) = energy(&self.particles);
+        let (k_corrected, u_corrected) = energy(&particles);
 
         // 10b. Wall guard: a fluid particle closer to a wall than 0.4 dx (a particle at rest sits at
         // dx / 2, so a guard at exactly dx / 2 would act on still water) and still
         // moving into it loses that normal velocity (an inelastic contact), the safeguard that
         // keeps under-resolved thin layers (a surge front one particle thick) out of the wall.
         let mut guarded = 0usize;
+        let mut de_guard = 0.0;
         if prm.wall_guard {
             let limit = 0.4 * prm.dx;
             let corrections: Vec<Option<Vector>> = crate::pool::par_range(nf)
@@ -1313,13 +1317,12 @@ impl Solver {
                 .collect();
             for (i, c) in corrections.into_iter().enumerate() {
                 if let Some(v) = c {
+                    de_guard += kinetic_change(&particles.velocity[i], &v);
                     particles.velocity[i] = v;
                     guarded += 1;
                 }
             }
         }
-
-        let e_guarded = energy(&particles);
 
         // 10c. Particle collisions (as in MPS, Lee et al. 2011): two fluid particles closer than
         // `collision_distance` spacings that still approach each other lose the approaching part
@@ -1328,6 +1331,7 @@ impl Solver {
         // particle of higher pressure towards its nearest neighbours, so nothing else stops a
         // pair from collapsing.
         let mut collided = 0usize;
+        let mut de_collisions = 0.0;
         if prm.particle_collisions {
             let limit = prm.collision_distance * prm.dx;
             let vel = &particles.velocity;
@@ -1358,15 +1362,16 @@ impl Solver {
                 .collect();
             for (i, (dv, hit)) in kicks.into_iter().enumerate() {
                 if hit {
-                    particles.velocity[i] += dv;
+                    let v = particles.velocity[i] + dv;
+                    de_collisions += kinetic_change(&particles.velocity[i], &v);
+                    particles.velocity[i] = v;
                     collided += 1;
                 }
             }
         }
 
-        let e_collided = energy(&particles);
-
         // 10d. Damping zone (Eq. 27), as a rate: f^(dt / reference_dt) per step.
+        let mut de_damping = 0.0;
         if prm.damping_zone_start != prm.damping_zone_end {
             let (a, b) = (prm.damping_zone_start, prm.damping_zone_end);
             let (lo, hi) = (a.min(b), a.max(b));
@@ -1376,12 +1381,12 @@ impl Solver {
                 .zip(particles.velocity[..nf].iter_mut())
             {
                 if r.x >= lo && r.x <= hi {
-                    *v *= damping_factor(r.x, b, prm.damping_alpha, exponent);
+                    let damped = *v * damping_factor(r.x, b, prm.damping_alpha, exponent);
+                    de_damping += kinetic_change(v, &damped);
+                    *v = damped;
                 }
             }
         }
-
-        let e_damped = energy(&particles);
         times.corrector += lap.split();
 
         // 11. Shifting (Eq. 9), tangential only at and just below the free surface; the velocity
@@ -1424,7 +1429,7 @@ impl Solver {
             shifting::apply(pos, vel, grad_v.as_deref(), &dr);
         }
 
-        let e_shifted = energy(&particles);
+        let (k_shifted, u_shifted) = energy(&particles);
         times.shifting += lap.split();
 
         // 12. Moving walls.
@@ -1510,12 +1515,20 @@ impl Solver {
             particles.retain_fluid(&keep);
         }
         let nf = particles.n_fluid;
-        let (kinetic_energy, potential_energy) = mechanical_energy(
-            &particles.position[..nf],
-            &particles.velocity[..nf],
-            prm.gravity,
-            mass,
-        );
+        let (kinetic_energy, potential_energy) = if escaped.is_empty() {
+            (k_shifted, u_shifted)
+        } else {
+            mechanical_energy(
+                &particles.position[..nf],
+                &particles.velocity[..nf],
+                prm.gravity,
+                mass,
+            )
+        };
+        // The velocity-only stages, in turn, between the corrector's energy and the shifting's.
+        let e_corrected = k_corrected + u_corrected;
+        let e_damped = e_corrected + de_guard + de_collisions + de_damping;
+        let e_shifted = k_shifted + u_shifted;
         let report = StepReport {
             time: time + dt,
             dt,
@@ -1531,10 +1544,10 @@ impl Solver {
             n_removed: escaped.len(),
             kinetic_energy,
             potential_energy,
-            energy_change_corrector: e_corrected - e_start,
-            energy_change_wall_guard: e_guarded - e_corrected,
-            energy_change_collisions: e_collided - e_guarded,
-            energy_change_damping: e_damped - e_collided,
+            energy_change_corrector: e_corrected - (k_start + u_start),
+            energy_change_wall_guard: de_guard,
+            energy_change_collisions: de_collisions,
+            energy_change_damping: de_damping,
             energy_change_shifting: e_shifted - e_damped,
             energy_change_removed: kinetic_energy + potential_energy - e_shifted,
         };
